@@ -1,0 +1,196 @@
+"""The interface contract of the two FMUs (INTERFACE.md) as data.
+
+One table per FMU: every input, output and parameter with its causality, unit,
+description and, for outputs, the inputs it depends on. The FMU adapters register their
+variables from these tables, the modelDescription post-processing writes units and
+dependencies from them, and the orchestrator names its result columns from them, so the
+contract is stated once.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+__all__ = ["Var", "VEHICLE", "PAVEMENT", "UNITS", "wheel", "by_name", "outputs", "inputs",
+           "parameters", "CONNECTIONS"]
+
+WHEELS = (1, 2, 3, 4)
+
+
+class Var(NamedTuple):
+    """One FMU variable.
+
+    Attributes
+    ----------
+    name : str
+        FMI name (structured names ``name[i]`` for per-wheel quantities).
+    causality : str
+        ``"input"``, ``"output"`` or ``"parameter"``.
+    kind : str
+        ``"Real"``, ``"Integer"``, ``"Boolean"`` or ``"String"``.
+    unit : str
+        SI unit of a Real ("" for others).
+    description : str
+        Human-readable meaning.
+    depends_on : tuple of str
+        For outputs: the inputs the output depends on directly (feedthrough).
+    field : str
+        Parameter-dataclass field behind a parameter (``"m_t[1]"`` maps to element 0 of
+        ``m_t``); empty for inputs and outputs.
+    """
+
+    name: str
+    causality: str
+    kind: str
+    unit: str
+    description: str
+    depends_on: tuple = ()
+    field: str = ""
+
+
+# unit name -> SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) for UnitDefinitions
+UNITS = {
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.s1.25/m1.25": {},  # nonlinear damper coefficient; no integer SI exponents
+    "N/m3": {"kg": 1, "m": -2, "s": -2},
+    "N.s/m3": {"kg": 1, "m": -2, "s": -1},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "kg/m3": {"kg": 1, "m": -3},
+    "rad": {"rad": 1},
+    "1/m": {"m": -1},
+    "1/m2": {"m": -2},
+    "1": {},
+}
+
+
+def wheel(name: str, i: int) -> str:
+    """Return the structured name of a per-wheel variable, e.g. ``F[1]``."""
+    return f"{name}[{i}]"
+
+
+def _per_wheel(name, causality, unit, description, depends=(), field=""):
+    return [Var(wheel(name, i), causality, "Real", unit, f"{description}, wheel {i}",
+                tuple(wheel(d, i) for d in depends), f"{field}[{i}]" if field else "")
+            for i in WHEELS]
+
+
+def _param(name, unit, description, kind="Real", field=None):
+    return Var(name, "parameter", kind, unit if kind == "Real" else "", description,
+               (), field or name)
+
+
+VEHICLE = (
+    _per_wheel("w", "input", "m", "Pavement deflection under the tire")
+    + _per_wheel("wdot", "input", "m/s", "Rate of the pavement deflection along the contact path")
+    + _per_wheel("F", "output", "N", "Tire force handed to the pavement, compression positive",
+                 depends=("w", "wdot"))
+    + _per_wheel("x", "output", "m", "Contact point along the plate")
+    + _per_wheel("y", "output", "m", "Contact point across the plate")
+    + _per_wheel("vx", "output", "m/s", "Speed of the contact point along the plate")
+    + [Var("z_b", "output", "Real", "m", "Body vertical displacement, downward"),
+       Var("theta", "output", "Real", "rad", "Body pitch angle"),
+       Var("phi", "output", "Real", "rad", "Body roll angle")]
+    + _per_wheel("z_t", "output", "m", "Wheel vertical displacement, downward")
+    + [Var("a_b", "output", "Real", "m/s2", "Body vertical acceleration, downward")]
+    + _per_wheel("r", "output", "m", "Road roughness under the tire")
+    + [_param("m_b", "kg", "Body mass"),
+       _param("I_p", "kg.m2", "Body pitch moment of inertia"),
+       _param("I_r", "kg.m2", "Body roll moment of inertia")]
+    + _per_wheel("m_t", "parameter", "kg", "Unsprung mass", field="m_t")
+    + _per_wheel("k_s", "parameter", "N/m", "Linear suspension stiffness", field="k_s")
+    + _per_wheel("c_s", "parameter", "N.s1.25/m1.25", "Suspension damping coefficient", field="c_s")
+    + _per_wheel("k_t", "parameter", "N/m", "Linear tire stiffness", field="k_t")
+    + _per_wheel("c_t", "parameter", "N.s/m", "Tire damping", field="c_t")
+    + [_param("l1", "m", "Front axle to centre of gravity"),
+       _param("l2", "m", "Rear axle to centre of gravity"),
+       _param("l_f", "m", "Front track width (full track)"),
+       _param("l_r", "m", "Rear track width (full track)"),
+       _param("beta1", "1/m", "Quadratic tire stiffness coefficient"),
+       _param("beta2", "1/m", "Quadratic suspension stiffness coefficient"),
+       _param("beta3", "1/m2", "Cubic suspension stiffness coefficient"),
+       _param("beta4", "1", "Suspension damper asymmetry coefficient"),
+       _param("v", "m/s", "Forward speed"),
+       _param("x0", "m", "Front axle position on the plate at t = 0"),
+       _param("y0", "m", "Vehicle centre line across the plate"),
+       _param("B0", "m", "Roughness amplitude"),
+       _param("L0", "m", "Roughness wavelength"),
+       _param("nonlinear", "", "Nonlinear tire and suspension (false: all beta = 0, linear damper)", "Boolean"),
+       _param("static_load", "", "Add the static wheel loads to the force handed to the pavement", "Boolean"),
+       _param("tire_liftoff", "", "Unilateral contact: the total tire force cannot be tensile", "Boolean"),
+       _param("dt", "s", "Internal integration step")]
+)
+
+PAVEMENT = (
+    _per_wheel("F", "input", "N", "Tire force on the pavement, downward")
+    + _per_wheel("x", "input", "m", "Load position along the plate")
+    + _per_wheel("y", "input", "m", "Load position across the plate")
+    + _per_wheel("vx", "input", "m/s", "Speed of the load along the plate")
+    + [Var(wheel("w", i), "output", "Real", "m", f"Deflection under load {i}",
+           (wheel("x", i), wheel("y", i))) for i in WHEELS]
+    + [Var(wheel("wdot", i), "output", "Real", "m/s",
+           f"Rate of the deflection along the path of load {i}",
+           (wheel("x", i), wheel("y", i), wheel("vx", i))) for i in WHEELS]
+    + [Var("w_probe", "output", "Real", "m", "Deflection at the probe point"),
+       Var("wdot_probe", "output", "Real", "m/s", "Deflection rate at the probe point")]
+    + [_param("L", "m", "Plate length along the road"),
+       _param("B", "m", "Plate width across the road"),
+       _param("h1", "m", "Asphalt topping thickness"),
+       _param("E1", "Pa", "Topping instantaneous modulus (Burgers E1)"),
+       _param("mu1", "1", "Topping Poisson ratio"),
+       _param("rho1", "kg/m3", "Topping density"),
+       _param("h2", "m", "Base course thickness"),
+       _param("E2", "Pa", "Base course modulus"),
+       _param("mu2", "1", "Base course Poisson ratio"),
+       _param("rho2", "kg/m3", "Base course density"),
+       _param("K", "N/m3", "Foundation modulus"),
+       _param("C", "N.s/m3", "Foundation damping"),
+       _param("E3", "Pa", "Burgers Kelvin modulus"),
+       _param("eta2", "Pa.s", "Burgers Maxwell viscosity"),
+       _param("eta3", "Pa.s", "Burgers Kelvin viscosity"),
+       _param("beta5", "1", "Quadratic topping material nonlinearity"),
+       _param("beta6", "1", "Cubic topping material nonlinearity"),
+       _param("beta7", "1/m2", "Cubic foundation nonlinearity"),
+       _param("NM", "", "Number of modes along the road", "Integer"),
+       _param("NN", "", "Number of modes across the road", "Integer"),
+       _param("x_probe", "m", "Probe point along the road"),
+       _param("y_probe", "m", "Probe point across the road"),
+       _param("viscoelastic", "", "Hereditary (Burgers) topping", "Boolean"),
+       _param("nonlinear", "", "Material and foundation nonlinearity (false: beta5..7 = 0)", "Boolean"),
+       _param("modal_coupling", "", "Projection of the nonlinear terms: full or self", "String"),
+       _param("dt", "s", "Internal integration step")]
+)
+
+# (from instance, variable) -> (to instance, variable): the coupling of the two FMUs
+CONNECTIONS = tuple(
+    [(("vehicle", wheel(n, i)), ("pavement", wheel(n, i))) for n in ("F", "x", "y", "vx") for i in WHEELS]
+    + [(("pavement", wheel(n, i)), ("vehicle", wheel(n, i))) for n in ("w", "wdot") for i in WHEELS]
+)
+
+
+def by_name(table) -> dict:
+    """Return ``{name: Var}`` for a table."""
+    return {v.name: v for v in table}
+
+
+def outputs(table) -> list:
+    """Return the outputs of a table, in order."""
+    return [v for v in table if v.causality == "output"]
+
+
+def inputs(table) -> list:
+    """Return the inputs of a table, in order."""
+    return [v for v in table if v.causality == "input"]
+
+
+def parameters(table) -> list:
+    """Return the parameters of a table, in order."""
+    return [v for v in table if v.causality == "parameter"]

@@ -1,0 +1,421 @@
+"""Viscoelastic double-layer Kirchhoff plate on a nonlinear Kelvin foundation, pure numpy.
+
+The deflection is ``w(x, y, t) = sum_mn U_mn(t) sin(alpha_m x) sin(gamma_n y)``
+(simply supported on all four edges, positive downward), MODEL.md "Pavement". The
+Galerkin equations are::
+
+    M_r U'' + C_r U' + f_el(U) + f_fd(U) + X1 + X2 = R
+    X1' = -alpha X1 - A alpha g(U),   X2' = -beta X2 - B beta g(U)
+
+with ``f_el`` the weak-form projection of the bending moments of both layers, ``f_fd``
+the projection of the foundation reaction ``K w + beta7 K w^3``, ``g`` the asphalt
+topping's share of ``f_el`` divided by ``E1`` and ``R`` the projection of the moving
+point loads. The linear part of ``f_el + f_fd`` is diagonal and is used in closed form;
+the nonlinear part is projected exactly ("full") by the quadrature of
+:mod:`fmus.pavement.quadrature`, or mode by mode ("self", the chapter's eq. 9.45).
+
+:class:`PavementModel` precomputes the operators for one :class:`PavementParams`; its
+methods are pure functions of the state arrays.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..params import Checker
+from . import quadrature
+
+__all__ = ["PavementParams", "Burgers", "Section", "PavementModel", "burgers_constants",
+           "section_properties", "COUPLINGS"]
+
+COUPLINGS = ("full", "self")
+
+
+@dataclass(frozen=True)
+class PavementParams:
+    """Parameters of the road, with the chapter's values as defaults (SI units).
+
+    Attributes
+    ----------
+    L, B : float
+        Plate length along the road and width across it, m.
+    h1, E1, mu1, rho1 : float
+        Asphalt topping thickness (m), instantaneous modulus (Pa), Poisson ratio (-),
+        density (kg/m^3).
+    h2, E2, mu2, rho2 : float
+        Base course, likewise (linear elastic).
+    K, C : float
+        Foundation modulus (N/m^3) and damping (N s/m^3).
+    E3, eta2, eta3 : float
+        Burgers model of the topping: Kelvin modulus (Pa), Maxwell and Kelvin
+        viscosities (Pa s).
+    beta5, beta6, beta7 : float
+        Quadratic and cubic material nonlinearity of the topping (-), cubic foundation
+        nonlinearity (1/m^2).
+    NM, NN : int
+        Number of modes along x and y.
+    x_probe, y_probe : float
+        Probe point, m (default: plate centre).
+    viscoelastic, nonlinear : bool
+        Switch the hereditary topping term and the beta5..beta7 terms on or off.
+    modal_coupling : {"full", "self"}
+        Exact projection of the nonlinear terms, or only each mode's own terms.
+    dt : float
+        Internal integration step, s.
+    """
+
+    L: float = 600.0
+    B: float = 24.0
+    h1: float = 0.09
+    E1: float = 2400e6
+    mu1: float = 0.35
+    rho1: float = 2.613e3
+    h2: float = 0.2
+    E2: float = 1100e6
+    mu2: float = 0.35
+    rho2: float = 2.083e3
+    K: float = 48e6
+    C: float = 0.3e4
+    E3: float = 2400e6
+    eta2: float = 3159.32e6
+    eta3: float = 509.61e6
+    beta5: float = 0.1
+    beta6: float = 0.1
+    beta7: float = 0.01
+    NM: int = 10
+    NN: int = 10
+    x_probe: float = 300.0
+    y_probe: float = 12.0
+    viscoelastic: bool = True
+    nonlinear: bool = True
+    modal_coupling: str = "full"
+    dt: float = 1e-3
+
+    def problems(self):
+        """Return the list of :class:`~fmus.params.Problem` found in these parameters."""
+        check = Checker(self)
+        check.positive("L", "B", "h1", "E1", "rho1", "h2", "E2", "rho2", "K", "E3",
+                       "eta2", "eta3", "dt")
+        check.non_negative("C", "beta5", "beta6", "beta7")
+        check.in_range("mu1", 0.0, 0.5, open_high=True)
+        check.in_range("mu2", 0.0, 0.5, open_high=True)
+        check.integer("NM", 1, 1000)
+        check.integer("NN", 1, 1000)
+        check.finite("x_probe", "y_probe")
+        check.boolean("viscoelastic", "nonlinear")
+        check.choice("modal_coupling", COUPLINGS)
+        for name, extent in (("x_probe", self.L), ("y_probe", self.B)):
+            value = getattr(self, name)
+            if isinstance(value, (int, float)) and isinstance(extent, (int, float)):
+                check.require(0.0 <= value <= extent, name, value,
+                              f"must lie on the plate, in [0, {extent}]")
+        return check.problems
+
+    def validated(self) -> "PavementParams":
+        """Return ``self`` if valid, else raise :class:`~fmus.params.ParameterError`."""
+        check = Checker(self)
+        check.problems = self.problems()
+        check.raise_if_any("pavement")
+        return self
+
+    def replace(self, **changes) -> "PavementParams":
+        """Return a copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def effective(self) -> "PavementParams":
+        """Return the parameters actually used: betas zeroed when not ``nonlinear``."""
+        if self.nonlinear:
+            return self
+        return dataclasses.replace(self, beta5=0.0, beta6=0.0, beta7=0.0)
+
+
+class Burgers(NamedTuple):
+    """Relaxation function ``E(t) = A exp(-alpha t) + B exp(-beta t)`` (eq. 9.7-9.8)."""
+
+    alpha: float  # 1/s
+    beta: float   # 1/s
+    A: float      # Pa
+    B: float      # Pa
+
+
+def burgers_constants(E1: float, E3: float, eta2: float, eta3: float) -> Burgers:
+    """Return the Burgers relaxation constants from the model's springs and dashpots.
+
+    Parameters
+    ----------
+    E1, E3 : float
+        Maxwell and Kelvin moduli, Pa.
+    eta2, eta3 : float
+        Maxwell and Kelvin viscosities, Pa s.
+    """
+    p1 = eta2 / E1 + (eta2 + eta3) / E3
+    p2 = eta2 * eta3 / (E1 * E3)
+    q1 = eta2
+    q2 = eta2 * eta3 / E3
+    root = math.sqrt(p1 * p1 - 4.0 * p2)
+    alpha = (p1 + root) / (2.0 * p2)
+    beta = (p1 - root) / (2.0 * p2)
+    return Burgers(alpha, beta, (alpha * q2 - q1) / root, (q1 - beta * q2) / root)
+
+
+class Section(NamedTuple):
+    """Cross-section properties of the double-layer plate (eq. 9.26-9.36).
+
+    ``D_*_top`` are the asphalt topping's shares. ``I2, I3, I4`` are the moments
+    ``int z^k dz`` over the topping, with z measured up from the neutral layer.
+    """
+
+    h0: float
+    rho_h: float
+    D_x1: float
+    D_y1: float
+    D_xy1: float
+    D_x1_top: float
+    D_y1_top: float
+    D_xy1_top: float
+    I2: float
+    I3: float
+    I4: float
+
+
+def section_properties(p: PavementParams) -> Section:
+    """Return the neutral layer ``h0`` (m, below the surface) and bending stiffnesses."""
+    h0 = (p.E1 * p.h1 ** 2 + p.E2 * (2 * p.h1 + p.h2) * p.h2) / (2 * p.E1 * p.h1 + 2 * p.E2 * p.h2)
+
+    def moment(k, low, high):
+        return (high ** (k + 1) - low ** (k + 1)) / (k + 1)
+
+    top_lo, top_hi = h0 - p.h1, h0
+    base_lo, base_hi = h0 - p.h1 - p.h2, h0 - p.h1
+    i2_top, i2_base = moment(2, top_lo, top_hi), moment(2, base_lo, base_hi)
+    e_top, e_base = p.E1 / (1 - p.mu1 ** 2), p.E2 / (1 - p.mu2 ** 2)
+    g_top, g_base = p.E1 / (2 * (1 + p.mu1)), p.E2 / (2 * (1 + p.mu2))
+    D_x1_top, D_y1_top, D_xy1_top = e_top * i2_top, p.mu1 * e_top * i2_top, 2 * g_top * i2_top
+    return Section(
+        h0=h0,
+        rho_h=p.rho1 * p.h1 + p.rho2 * p.h2,
+        D_x1=D_x1_top + e_base * i2_base,
+        D_y1=D_y1_top + p.mu2 * e_base * i2_base,
+        D_xy1=D_xy1_top + 2 * g_base * i2_base,
+        D_x1_top=D_x1_top, D_y1_top=D_y1_top, D_xy1_top=D_xy1_top,
+        I2=i2_top, I3=moment(3, top_lo, top_hi), I4=moment(4, top_lo, top_hi),
+    )
+
+
+class PavementModel:
+    """Precomputed Galerkin operators of the pavement for one parameter set.
+
+    Parameters
+    ----------
+    params : PavementParams
+        Validated parameters.
+    quadrature_factor : int
+        Refinement of the quadrature grid of the "full" projection (1 is already exact;
+        larger values exist to test that).
+
+    Notes
+    -----
+    Modal arrays have shape ``(NM, NN)``; contact-point arrays have shape ``(n,)``.
+    """
+
+    def __init__(self, params: PavementParams, quadrature_factor: int = 1):
+        self.params = params.validated()
+        self.p = p = params.effective()
+        self.section = sec = section_properties(p)
+        self.burgers = burgers_constants(p.E1, p.E3, p.eta2, p.eta3)
+        self.area = p.L * p.B / 4.0
+        self.alpha = np.arange(1, p.NM + 1) * (math.pi / p.L)  # alpha_m, 1/m
+        self.gamma = np.arange(1, p.NN + 1) * (math.pi / p.B)  # gamma_n, 1/m
+        a2, g2 = self.alpha[:, None] ** 2, self.gamma[None, :] ** 2
+        self.modal_mass = sec.rho_h * self.area
+        self.modal_damping = p.C * self.area
+        self.k_plate_top = self.area * (sec.D_x1_top * (a2 ** 2 + g2 ** 2)
+                                        + 2 * (sec.D_y1_top + sec.D_xy1_top) * a2 * g2)
+        self.k_linear = self.area * (sec.D_x1 * (a2 ** 2 + g2 ** 2)
+                                     + 2 * (sec.D_y1 + sec.D_xy1) * a2 * g2 + p.K)
+        self.has_nonlinear = (p.beta5, p.beta6, p.beta7) != (0.0, 0.0, 0.0)
+        e_top = p.E1 / (1 - p.mu1 ** 2)
+        g_top = p.E1 / (2 * (1 + p.mu1))
+        # coefficients of the topping's nonlinear moments (see _nonlinear_full)
+        self._c2 = e_top * p.beta5 * sec.I3
+        self._c3 = -e_top * p.beta6 * sec.I4
+        self._s2 = 4.0 * g_top * p.beta5 * sec.I3
+        self._s3 = -8.0 * g_top * p.beta6 * sec.I4
+        if p.modal_coupling == "full":
+            self._setup_full(quadrature_factor)
+        else:
+            self._setup_self()
+
+    # ----------------------------------------------------------------- set-up
+    def _setup_full(self, factor: int) -> None:
+        p = self.p
+        nx = quadrature.intervals_for(p.NM, factor)
+        ny = quadrature.intervals_for(p.NN, factor)
+        x, y = quadrature.grid(p.L, nx), quadrature.grid(p.B, ny)
+        sx, cx = np.sin(np.outer(x, self.alpha)), np.cos(np.outer(x, self.alpha))
+        sy, cy = np.sin(np.outer(y, self.gamma)), np.cos(np.outer(y, self.gamma))
+        wcx, wsx = quadrature.cosine_weights(p.L, nx), quadrature.sine_weights(p.L, nx)
+        wcy, wsy = quadrature.cosine_weights(p.B, ny), quadrature.sine_weights(p.B, ny)
+        a2, g2 = self.alpha ** 2, self.gamma ** 2
+        # synthesis: grid values from modal amplitudes
+        self._sx, self._syT = sx, sy.T
+        self._sx_a2 = -sx * a2            # w_xx = _sx_a2 @ U @ _syT
+        self._syT_g2 = -(sy * g2).T       # w_yy = _sx @ U @ _syT_g2
+        self._cx_a, self._cyT_g = cx * self.alpha, (cy * self.gamma).T  # w_xy
+        # analysis: projections, the mode-number factors of the weak form folded in
+        self._Pc_a2 = (wcx[:, None] * sx * a2).T   # even parity in x, times alpha^2
+        self._Pc_x = (wcx[:, None] * sx).T
+        self._Pc_yg2 = wcy[:, None] * sy * g2
+        self._Pc_y = wcy[:, None] * sy
+        self._Ps_a2 = (wsx[:, None] * sx * a2).T   # odd parity (quadratic terms)
+        self._Ps_x = (wsx[:, None] * sx).T
+        self._Ps_yg2 = wsy[:, None] * sy * g2
+        self._Ps_y = wsy[:, None] * sy
+        self._Pcc_x = (wcx[:, None] * cx * self.alpha).T * (-2.0)
+        self._Pcc_y = wcy[:, None] * cy * self.gamma
+        self.grid_shape = (nx + 1, ny + 1)
+
+    def _setup_self(self) -> None:
+        p = self.p
+        m, n = np.arange(1, p.NM + 1), np.arange(1, p.NN + 1)
+        # exact 1-D integrals of powers of the mode shapes
+        s3x = np.where(m % 2 == 1, 4.0 * p.L / (3.0 * math.pi * m), 0.0)
+        s3y = np.where(n % 2 == 1, 4.0 * p.B / (3.0 * math.pi * n), 0.0)
+        s4x, s4y = 3.0 * p.L / 8.0, 3.0 * p.B / 8.0
+        a2, g2 = self.alpha[:, None] ** 2, self.gamma[None, :] ** 2
+        mu = p.mu1
+        bend2 = a2 * (a2 ** 2 + mu * g2 ** 2) + g2 * (g2 ** 2 + mu * a2 ** 2)
+        bend3 = a2 * (a2 ** 3 + mu * g2 ** 3) + g2 * (g2 ** 3 + mu * a2 ** 3)
+        # quadratic: int cos^3 = 0, so the twisting term drops out
+        self.k2_self = self._c2 * bend2 * np.outer(s3x, s3y)
+        k3_el = (-self._c3 * bend3 + 2.0 * (-self._s3) * a2 ** 2 * g2 ** 2) * s4x * s4y
+        self.k3_self_topping = k3_el
+        self.k3_self = k3_el + p.beta7 * p.K * s4x * s4y
+
+    # ------------------------------------------------------- internal forces
+    def _nonlinear_full(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the nonlinear parts (topping bending, foundation) of the force."""
+        wxx = self._sx_a2 @ U @ self._syT
+        su = self._sx @ U
+        wyy = su @ self._syT_g2
+        wxy = self._cx_a @ U @ self._cyT_g
+        wxx2, wyy2, wxy2 = wxx * wxx, wyy * wyy, wxy * wxy
+        mu, c2, c3 = self.p.mu1, self._c2, self._c3
+        # quadratic moments (odd parity), cubic moments (even parity)
+        mx2, my2 = c2 * (wxx2 + mu * wyy2), c2 * (wyy2 + mu * wxx2)
+        mx3, my3 = c3 * (wxx2 * wxx + mu * wyy2 * wyy), c3 * (wyy2 * wyy + mu * wxx2 * wxx)
+        mxy = (self._s2 + self._s3 * wxy) * wxy2
+        bending = (self._Ps_a2 @ mx2 @ self._Ps_y + self._Ps_x @ my2 @ self._Ps_yg2
+                   + self._Pc_a2 @ mx3 @ self._Pc_y + self._Pc_x @ my3 @ self._Pc_yg2
+                   + self._Pcc_x @ mxy @ self._Pcc_y)
+        if self.p.beta7 != 0.0:
+            w = su @ self._syT
+            foundation = (self.p.beta7 * self.p.K) * (self._Pc_x @ (w * w * w) @ self._Pc_y)
+        else:
+            foundation = 0.0
+        return bending, foundation
+
+    def internal_force(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the restoring force ``f_el + f_fd`` and the topping share ``g``.
+
+        Parameters
+        ----------
+        U : ndarray, shape (NM, NN)
+            Modal amplitudes, m.
+
+        Returns
+        -------
+        force : ndarray, shape (NM, NN)
+            Generalised elastic plus foundation force, N.
+        g : ndarray, shape (NM, NN)
+            Topping's share of the elastic force divided by ``E1`` (m^3), the input of
+            the internal-variable equations.
+        """
+        topping = self.k_plate_top * U
+        force = self.k_linear * U
+        if self.has_nonlinear:
+            if self.p.modal_coupling == "full":
+                bending, foundation = self._nonlinear_full(U)
+                topping = topping + bending
+                force = force + bending + foundation
+            else:
+                U2 = U * U
+                topping = topping + (self.k2_self + self.k3_self_topping * U) * U2
+                force = force + (self.k2_self + self.k3_self * U) * U2
+        return force, topping / self.p.E1
+
+    def acceleration(self, U: np.ndarray, U_dot: np.ndarray, X: np.ndarray,
+                     load: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the modal accelerations ``U''`` (m/s^2) and ``g(U)``.
+
+        Parameters
+        ----------
+        U, U_dot : ndarray, shape (NM, NN)
+            Modal amplitudes and rates.
+        X : ndarray, shape (2, NM, NN)
+            Internal variables ``X1, X2`` (N).
+        load : ndarray, shape (NM, NN)
+            Modal load ``R`` (N), see :meth:`modal_load`.
+        """
+        force, g = self.internal_force(U)
+        rhs = load - self.modal_damping * U_dot - force
+        if self.p.viscoelastic:
+            rhs = rhs - X[0] - X[1]
+        return rhs / self.modal_mass, g
+
+    def internal_variable_rate(self, X: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Return ``dX/dt`` for ``X = (X1, X2)``, shape (2, NM, NN) (eq. 9.54)."""
+        if not self.p.viscoelastic:
+            return np.zeros_like(X)
+        bu = self.burgers
+        return np.stack((-bu.alpha * (X[0] + bu.A * g), -bu.beta * (X[1] + bu.B * g)))
+
+    # ------------------------------------------------------ points on the plate
+    def shapes_at(self, x: np.ndarray, y: np.ndarray):
+        """Return ``sin(alpha x)`` (n, NM), ``alpha cos(alpha x)`` (n, NM), ``sin(gamma y)`` (n, NN)."""
+        ax = np.outer(np.asarray(x, dtype=float), self.alpha)
+        return np.sin(ax), np.cos(ax) * self.alpha, np.sin(np.outer(np.asarray(y, dtype=float), self.gamma))
+
+    def modal_load(self, force: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Return ``R_mn = sum_i F_i phi_mn(x_i, y_i)``, N, shape (NM, NN).
+
+        Parameters
+        ----------
+        force : ndarray, shape (n,)
+            Point loads, positive downward, N.
+        x, y : ndarray, shape (n,)
+            Load positions on the plate, m.
+        """
+        sx, _, sy = self.shapes_at(x, y)
+        return sx.T @ (np.asarray(force, dtype=float)[:, None] * sy)
+
+    def deflection(self, U: np.ndarray, U_dot: np.ndarray, x: np.ndarray, y: np.ndarray,
+                   vx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``w`` (m) and the rate along the path ``dw/dt + vx dw/dx`` (m/s).
+
+        Parameters
+        ----------
+        U, U_dot : ndarray, shape (NM, NN)
+            Modal amplitudes and rates.
+        x, y, vx : ndarray, shape (n,)
+            Points and their speed along x (m, m, m/s).
+        """
+        sx, dsx, sy = self.shapes_at(x, y)
+        w = np.einsum("im,mn,in->i", sx, U, sy)
+        rate = np.einsum("im,mn,in->i", sx, U_dot, sy)
+        slope = np.einsum("im,mn,in->i", dsx, U, sy)
+        return w, rate + np.asarray(vx, dtype=float) * slope
+
+    def on_plate(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Return a boolean mask of the points that lie on the plate."""
+        x, y = np.asarray(x), np.asarray(y)
+        return (x >= 0.0) & (x <= self.p.L) & (y >= 0.0) & (y <= self.p.B)
+
+    # ---------------------------------------------------------- linear analysis
+    def natural_frequencies(self) -> np.ndarray:
+        """Return the linear (instantaneous-modulus) modal frequencies, Hz, shape (NM, NN)."""
+        return np.sqrt(self.k_linear / self.modal_mass) / (2.0 * math.pi)

@@ -1,0 +1,187 @@
+"""Monolithic reference solver: vehicle and pavement coupled in one process.
+
+This is exactly the scheme of MODEL.md: Zhai's quick-direct method for the vehicle
+displacements ``Z`` and the modal amplitudes ``U``, RK4 for the internal variables ``X``
+with ``U`` frozen over the step, and the accelerations from the forces at the new state.
+Written as one loop over the coupled state, it is the yardstick that every
+co-simulation master is compared with.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, Optional
+
+import numpy as np
+
+from fmus.integrators import RK4, QuickDirect, SecondOrderState
+from fmus.pavement.model import PavementModel, PavementParams
+from fmus.vehicle import model as vehicle
+from fmus.vehicle.model import VehicleParams
+
+from .modes import stability_limit
+from .results import Recorder, column_names
+
+__all__ = ["CoupledState", "MonolithicSolver", "OffPlateError", "run_monolithic"]
+
+
+class OffPlateError(RuntimeError):
+    """A tire left the plate; carries the wheel (1-based), position and time."""
+
+    def __init__(self, wheel: int, x: float, y: float, t: float):
+        self.wheel, self.x, self.y, self.t = wheel, x, y, t
+        super().__init__(f"tire {wheel} left the plate at t = {t:.6g} s: "
+                         f"contact point ({x:.6g}, {y:.6g}) m")
+
+
+class CoupledState(NamedTuple):
+    """Explicit state of the coupled system at step ``n``.
+
+    Attributes
+    ----------
+    vehicle : SecondOrderState
+        ``Z`` (7,), its rate and previous acceleration.
+    pavement : SecondOrderState
+        ``U`` (NM, NN), its rate and previous acceleration.
+    X : ndarray, shape (2, NM, NN)
+        Internal variables of the viscoelastic topping, N.
+    n : int
+        Step counter; ``t = n * dt``.
+    """
+
+    vehicle: SecondOrderState
+    pavement: SecondOrderState
+    X: np.ndarray
+    n: int
+
+
+class Snapshot(NamedTuple):
+    """Everything a step needs, evaluated at the current state (all arrays shape (4,))."""
+
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
+    tires: vehicle.TireForces
+    a_vehicle: np.ndarray
+    a_pavement: np.ndarray
+    g: np.ndarray
+
+
+class MonolithicSolver:
+    """Integrate the coupled vehicle-pavement system with step ``dt``.
+
+    Parameters
+    ----------
+    vehicle_params, pavement_params : VehicleParams, PavementParams
+        Model parameters; ``vehicle_params.dt`` is the step (``pavement_params.dt`` must
+        equal it).
+    check_stability : bool
+        Refuse a step above ``2/omega_max`` of the linearised coupled system.
+    """
+
+    def __init__(self, vehicle_params: VehicleParams, pavement_params: PavementParams,
+                 check_stability: bool = True):
+        self.vp = vehicle_params.validated().effective()
+        self.pavement = PavementModel(pavement_params)
+        if vehicle_params.dt != pavement_params.dt:
+            raise ValueError(f"`vehicle.dt` ({vehicle_params.dt} s) and `pavement.dt` "
+                             f"({pavement_params.dt} s) must be equal in the monolithic solver")
+        self.dt = self.vp.dt
+        if check_stability:
+            limit = stability_limit(vehicle_params, pavement_params)
+            if self.dt >= limit:
+                raise ValueError(f"`dt` = {self.dt} s is above the stability limit "
+                                 f"2/omega_max = {limit:.6g} s")
+        self.zhai = QuickDirect(self.dt)
+        self.rk4 = RK4(self.dt)
+        self.probe = (np.array([self.pavement.p.x_probe]), np.array([self.pavement.p.y_probe]))
+
+    def initial_state(self) -> CoupledState:
+        """Return the state at rest at static equilibrium (all zero)."""
+        shape = (self.pavement.p.NM, self.pavement.p.NN)
+        return CoupledState(QuickDirect.initial_state(np.zeros(vehicle.N_DOF), np.zeros(vehicle.N_DOF)),
+                            QuickDirect.initial_state(np.zeros(shape), np.zeros(shape)),
+                            np.zeros((2,) + shape), 0)
+
+    def time(self, n: int) -> float:
+        """Return ``t_n = n * dt``, s."""
+        return n * self.dt
+
+    def evaluate(self, state: CoupledState) -> Snapshot:
+        """Exchange in dependency order at the current state and return the accelerations."""
+        t = self.time(state.n)
+        x, y, vx = vehicle.contact_points(self.vp, t)
+        off = ~self.pavement.on_plate(x, y)
+        if off.any():
+            i = int(np.argmax(off))
+            raise OffPlateError(i + 1, float(x[i]), float(y[i]), t)
+        U, U_dot = state.pavement.q, state.pavement.v
+        w, w_dot = self.pavement.deflection(U, U_dot, x, y, vx)
+        a_v, tires = vehicle.accelerations(self.vp, t, state.vehicle.q, state.vehicle.v, w, w_dot)
+        load = self.pavement.modal_load(tires.on_pavement, x, y)
+        a_p, g = self.pavement.acceleration(U, U_dot, state.X, load)
+        return Snapshot(x, y, vx, w, w_dot, tires, a_v, a_p, g)
+
+    def advance(self, state: CoupledState, snap: Snapshot) -> CoupledState:
+        """Take one step from ``state`` given its :meth:`evaluate` snapshot."""
+        g = snap.g
+        t = self.time(state.n)
+        X = self.rk4.step(t, state.X, lambda _t, X: self.pavement.internal_variable_rate(X, g))
+        return CoupledState(self.zhai.advance(state.vehicle, snap.a_vehicle),
+                            self.zhai.advance(state.pavement, snap.a_pavement), X, state.n + 1)
+
+    def outputs(self, state: CoupledState, snap: Snapshot) -> dict:
+        """Return the FMU-named outputs of both units at the current state."""
+        q = state.vehicle.q
+        r, _ = vehicle.roughness(self.vp, snap.x)
+        wp, wp_dot = self.pavement.deflection(state.pavement.q, state.pavement.v,
+                                              self.probe[0], self.probe[1], np.zeros(1))
+        return {
+            "vehicle": {"F": snap.tires.on_pavement, "x": snap.x, "y": snap.y, "vx": snap.vx,
+                        "z_b": q[0], "theta": q[1], "phi": q[2], "z_t": q[3:],
+                        "a_b": snap.a_vehicle[0], "r": r},
+            "pavement": {"w": snap.w, "wdot": snap.w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]},
+        }
+
+
+def run_monolithic(vehicle_params: VehicleParams, pavement_params: PavementParams,
+                   stop_time: float, output_interval: int = 1,
+                   progress: Optional[Callable[[int, int], None]] = None) -> Recorder:
+    """Run the monolithic solver from rest to ``stop_time`` and record the outputs.
+
+    Parameters
+    ----------
+    stop_time : float
+        End time, s; rounded to a whole number of steps.
+    output_interval : int
+        Record every ``output_interval``-th step.
+    progress : callable, optional
+        Called as ``progress(steps_done, steps_total)``.
+
+    Returns
+    -------
+    Recorder
+        The recorded columns. If a tire leaves the plate, the recorder holds everything up
+        to the last good step and ``recorder.stopped`` says why.
+    """
+    solver = MonolithicSolver(vehicle_params, pavement_params)
+    n_steps = int(round(stop_time / solver.dt))
+    recorder = Recorder(column_names(), capacity=n_steps // output_interval + 1)
+    state = solver.initial_state()
+    try:
+        for n in range(n_steps + 1):
+            snap = solver.evaluate(state)
+            if n % output_interval == 0:
+                recorder.record(solver.time(n), solver.outputs(state, snap))
+            if n == n_steps:
+                break
+            state = solver.advance(state, snap)
+            if progress is not None:
+                progress(n + 1, n_steps)
+    except OffPlateError as err:
+        recorder.stopped = str(err)
+    except KeyboardInterrupt:
+        recorder.stopped = f"interrupted by the user at t = {solver.time(state.n):.6g} s"
+    return recorder
