@@ -16,6 +16,7 @@ import numpy as np
 
 from fmus.integrators import RK4, QuickDirect, SecondOrderState
 from fmus.pavement.model import PavementModel, PavementParams
+from fmus.unit import OffPlateError
 from fmus.vehicle import model as vehicle
 from fmus.vehicle.model import VehicleParams
 
@@ -23,15 +24,6 @@ from .modes import stability_limit
 from .results import Recorder, column_names
 
 __all__ = ["CoupledState", "MonolithicSolver", "OffPlateError", "run_monolithic"]
-
-
-class OffPlateError(RuntimeError):
-    """A tire left the plate; carries the wheel (1-based), position and time."""
-
-    def __init__(self, wheel: int, x: float, y: float, t: float):
-        self.wheel, self.x, self.y, self.t = wheel, x, y, t
-        super().__init__(f"tire {wheel} left the plate at t = {t:.6g} s: "
-                         f"contact point ({x:.6g}, {y:.6g}) m")
 
 
 class CoupledState(NamedTuple):
@@ -58,6 +50,7 @@ class CoupledState(NamedTuple):
 class Snapshot(NamedTuple):
     """Everything a step needs, evaluated at the current state (all arrays shape (4,))."""
 
+    t: float
     x: np.ndarray
     y: np.ndarray
     vx: np.ndarray
@@ -96,7 +89,8 @@ class MonolithicSolver:
                                  f"2/omega_max = {limit:.6g} s")
         self.zhai = QuickDirect(self.dt)
         self.rk4 = RK4(self.dt)
-        self.probe = (np.array([self.pavement.p.x_probe]), np.array([self.pavement.p.y_probe]))
+        self.probe = self.pavement.shapes_at([self.pavement.p.x_probe], [self.pavement.p.y_probe])
+        self._probe_speed = np.zeros(1)
 
     def initial_state(self) -> CoupledState:
         """Return the state at rest at static equilibrium (all zero)."""
@@ -118,11 +112,12 @@ class MonolithicSolver:
             i = int(np.argmax(off))
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), t)
         U, U_dot = state.pavement.q, state.pavement.v
-        w, w_dot = self.pavement.deflection(U, U_dot, x, y, vx)
+        shapes = self.pavement.shapes_at(x, y)
+        w, w_dot = self.pavement.deflection(U, U_dot, shapes, vx)
         a_v, tires = vehicle.accelerations(self.vp, t, state.vehicle.q, state.vehicle.v, w, w_dot)
-        load = self.pavement.modal_load(tires.on_pavement, x, y)
+        load = self.pavement.modal_load(tires.on_pavement, shapes)
         a_p, g = self.pavement.acceleration(U, U_dot, state.X, load)
-        return Snapshot(x, y, vx, w, w_dot, tires, a_v, a_p, g)
+        return Snapshot(t, x, y, vx, w, w_dot, tires, a_v, a_p, g)
 
     def advance(self, state: CoupledState, snap: Snapshot) -> CoupledState:
         """Take one step from ``state`` given its :meth:`evaluate` snapshot."""
@@ -137,13 +132,22 @@ class MonolithicSolver:
         q = state.vehicle.q
         r, _ = vehicle.roughness(self.vp, snap.x)
         wp, wp_dot = self.pavement.deflection(state.pavement.q, state.pavement.v,
-                                              self.probe[0], self.probe[1], np.zeros(1))
+                                              self.probe, self._probe_speed)
         return {
             "vehicle": {"F": snap.tires.on_pavement, "x": snap.x, "y": snap.y, "vx": snap.vx,
                         "z_b": q[0], "theta": q[1], "phi": q[2], "z_t": q[3:],
                         "a_b": snap.a_vehicle[0], "r": r},
             "pavement": {"w": snap.w, "wdot": snap.w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]},
         }
+
+    def output_row(self, state: CoupledState, snap: Snapshot) -> np.ndarray:
+        """Return :meth:`outputs` as one vector in the order of ``results.column_names()``."""
+        q = state.vehicle.q
+        r, _ = vehicle.roughness(self.vp, snap.x)
+        wp, wp_dot = self.pavement.deflection(state.pavement.q, state.pavement.v,
+                                              self.probe, self._probe_speed)
+        return np.concatenate((snap.tires.on_pavement, snap.x, snap.y, snap.vx, q[:3], q[3:],
+                               snap.a_vehicle[:1], r, snap.w, snap.w_dot, wp, wp_dot))
 
 
 def run_monolithic(vehicle_params: VehicleParams, pavement_params: PavementParams,
@@ -174,7 +178,7 @@ def run_monolithic(vehicle_params: VehicleParams, pavement_params: PavementParam
         for n in range(n_steps + 1):
             snap = solver.evaluate(state)
             if n % output_interval == 0:
-                recorder.record(solver.time(n), solver.outputs(state, snap))
+                recorder.record_row(snap.t, solver.output_row(state, snap))
             if n == n_steps:
                 break
             state = solver.advance(state, snap)

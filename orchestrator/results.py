@@ -88,6 +88,14 @@ class Recorder:
                 row[j] = value
         self.rows += 1
 
+    def record_row(self, t: float, values: np.ndarray) -> None:
+        """Append one row from a vector in column order (after ``time``)."""
+        if self.rows == self.data.shape[0]:
+            self.data = np.vstack([self.data, np.full_like(self.data, np.nan)])
+        self.data[self.rows, 0] = t
+        self.data[self.rows, 1:] = values
+        self.rows += 1
+
     def record(self, t: float, outputs: dict) -> None:
         """Append one row from nested ``{instance: {variable: value or array}}``."""
         self.record_flat(t, _flatten(outputs))

@@ -29,7 +29,7 @@ import numpy as np
 from ..params import Checker
 from . import quadrature
 
-__all__ = ["PavementParams", "Burgers", "Section", "PavementModel", "burgers_constants",
+__all__ = ["PavementParams", "Burgers", "Section", "PavementModel", "Shapes", "burgers_constants",
            "section_properties", "COUPLINGS"]
 
 COUPLINGS = ("full", "self")
@@ -206,6 +206,24 @@ def section_properties(p: PavementParams) -> Section:
     )
 
 
+class Shapes(NamedTuple):
+    """Mode-shape factors at ``n`` points of the plate.
+
+    Attributes
+    ----------
+    sx : ndarray, shape (n, NM)
+        ``sin(alpha_m x)``.
+    dsx : ndarray, shape (n, NM)
+        ``alpha_m cos(alpha_m x)`` (the x-derivative).
+    sy : ndarray, shape (n, NN)
+        ``sin(gamma_n y)``.
+    """
+
+    sx: np.ndarray
+    dsx: np.ndarray
+    sy: np.ndarray
+
+
 class PavementModel:
     """Precomputed Galerkin operators of the pavement for one parameter set.
 
@@ -237,6 +255,9 @@ class PavementModel:
                                         + 2 * (sec.D_y1_top + sec.D_xy1_top) * a2 * g2)
         self.k_linear = self.area * (sec.D_x1 * (a2 ** 2 + g2 ** 2)
                                      + 2 * (sec.D_y1 + sec.D_xy1) * a2 * g2 + p.K)
+        bu = self.burgers
+        self._relax_rate = np.array([-bu.alpha, -bu.beta]).reshape(2, 1, 1)
+        self._relax_modulus = np.array([bu.A, bu.B]).reshape(2, 1, 1)
         self.has_nonlinear = (p.beta5, p.beta6, p.beta7) != (0.0, 0.0, 0.0)
         e_top = p.E1 / (1 - p.mu1 ** 2)
         g_top = p.E1 / (2 * (1 + p.mu1))
@@ -261,22 +282,35 @@ class PavementModel:
         wcx, wsx = quadrature.cosine_weights(p.L, nx), quadrature.sine_weights(p.L, nx)
         wcy, wsy = quadrature.cosine_weights(p.B, ny), quadrature.sine_weights(p.B, ny)
         a2, g2 = self.alpha ** 2, self.gamma ** 2
-        # synthesis: grid values from modal amplitudes
-        self._sx, self._syT = sx, sy.T
-        self._sx_a2 = -sx * a2            # w_xx = _sx_a2 @ U @ _syT
-        self._syT_g2 = -(sy * g2).T       # w_yy = _sx @ U @ _syT_g2
-        self._cx_a, self._cyT_g = cx * self.alpha, (cy * self.gamma).T  # w_xy
-        # analysis: projections, the mode-number factors of the weak form folded in
-        self._Pc_a2 = (wcx[:, None] * sx * a2).T   # even parity in x, times alpha^2
-        self._Pc_x = (wcx[:, None] * sx).T
-        self._Pc_yg2 = wcy[:, None] * sy * g2
-        self._Pc_y = wcy[:, None] * sy
-        self._Ps_a2 = (wsx[:, None] * sx * a2).T   # odd parity (quadratic terms)
-        self._Ps_x = (wsx[:, None] * sx).T
-        self._Ps_yg2 = wsy[:, None] * sy * g2
-        self._Ps_y = wsy[:, None] * sy
-        self._Pcc_x = (wcx[:, None] * cx * self.alpha).T * (-2.0)
-        self._Pcc_y = wcy[:, None] * cy * self.gamma
+        # synthesis: grid fields (w_xx, w_yy, w_xy, w) = left @ U @ right
+        self._synth_left = np.stack([-sx * a2, sx, cx * self.alpha, sx])
+        self._synth_right = np.stack([sy.T, -(sy * g2).T, (cy * self.gamma).T, sy.T])
+        # moment fields (mx2, my2, mx3, my3, mxy, foundation) as a linear map of the
+        # powers (w_xx^2, w_yy^2, w_xy^2, w^2, w_xx^3, w_yy^3, w_xy^3, w^3)
+        mu, c2, c3 = p.mu1, self._c2, self._c3
+        self._moment_map = np.array([
+            [c2, mu * c2, 0, 0, 0, 0, 0, 0],
+            [mu * c2, c2, 0, 0, 0, 0, 0, 0],
+            [0, 0, 0, 0, c3, mu * c3, 0, 0],
+            [0, 0, 0, 0, mu * c3, c3, 0, 0],
+            [0, 0, self._s2, 0, 0, 0, self._s3, 0],
+            [0, 0, 0, 0, 0, 0, 0, p.beta7 * p.K],
+        ])
+        # analysis: weak-form projections, with the mode-number factors folded in; the
+        # quadratic moments (odd number of sine factors) use the sine weights
+        def proj_x(weights, basis, factor):
+            return (weights[:, None] * basis * factor).T
+
+        def proj_y(weights, basis, factor):
+            return weights[:, None] * basis * factor
+
+        one_x, one_y = np.ones_like(self.alpha), np.ones_like(self.gamma)
+        self._proj_left = np.stack([proj_x(wsx, sx, a2), proj_x(wsx, sx, one_x),
+                                    proj_x(wcx, sx, a2), proj_x(wcx, sx, one_x),
+                                    proj_x(wcx, cx, -2.0 * self.alpha), proj_x(wcx, sx, one_x)])
+        self._proj_right = np.stack([proj_y(wsy, sy, one_y), proj_y(wsy, sy, g2),
+                                     proj_y(wcy, sy, one_y), proj_y(wcy, sy, g2),
+                                     proj_y(wcy, cy, self.gamma), proj_y(wcy, sy, one_y)])
         self.grid_shape = (nx + 1, ny + 1)
 
     def _setup_self(self) -> None:
@@ -298,26 +332,19 @@ class PavementModel:
 
     # ------------------------------------------------------- internal forces
     def _nonlinear_full(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the nonlinear parts (topping bending, foundation) of the force."""
-        wxx = self._sx_a2 @ U @ self._syT
-        su = self._sx @ U
-        wyy = su @ self._syT_g2
-        wxy = self._cx_a @ U @ self._cyT_g
-        wxx2, wyy2, wxy2 = wxx * wxx, wyy * wyy, wxy * wxy
-        mu, c2, c3 = self.p.mu1, self._c2, self._c3
-        # quadratic moments (odd parity), cubic moments (even parity)
-        mx2, my2 = c2 * (wxx2 + mu * wyy2), c2 * (wyy2 + mu * wxx2)
-        mx3, my3 = c3 * (wxx2 * wxx + mu * wyy2 * wyy), c3 * (wyy2 * wyy + mu * wxx2 * wxx)
-        mxy = (self._s2 + self._s3 * wxy) * wxy2
-        bending = (self._Ps_a2 @ mx2 @ self._Ps_y + self._Ps_x @ my2 @ self._Ps_yg2
-                   + self._Pc_a2 @ mx3 @ self._Pc_y + self._Pc_x @ my3 @ self._Pc_yg2
-                   + self._Pcc_x @ mxy @ self._Pcc_y)
-        if self.p.beta7 != 0.0:
-            w = su @ self._syT
-            foundation = (self.p.beta7 * self.p.K) * (self._Pc_x @ (w * w * w) @ self._Pc_y)
-        else:
-            foundation = 0.0
-        return bending, foundation
+        """Return the nonlinear parts (topping bending, foundation) of the force, exactly.
+
+        The curvatures and the deflection are synthesised on the quadrature grid, the
+        topping's nonlinear moments ``M_x, M_y, M_xy`` and the foundation's cubic term are
+        formed pointwise, and ``-int (M_x phi_xx + 2 M_xy phi_xy + M_y phi_yy)`` and
+        ``int beta7 K w^3 phi`` are projected back on every mode.
+        """
+        fields = self._synth_left @ U @ self._synth_right          # (4, nx+1, ny+1)
+        square = fields * fields
+        powers = np.concatenate((square, square * fields))
+        moments = (self._moment_map @ powers.reshape(8, -1)).reshape((6,) + fields.shape[1:])
+        projected = self._proj_left @ moments @ self._proj_right  # (6, NM, NN)
+        return projected[:5].sum(axis=0), projected[5]
 
     def internal_force(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return the restoring force ``f_el + f_fd`` and the topping share ``g``.
@@ -371,29 +398,28 @@ class PavementModel:
         """Return ``dX/dt`` for ``X = (X1, X2)``, shape (2, NM, NN) (eq. 9.54)."""
         if not self.p.viscoelastic:
             return np.zeros_like(X)
-        bu = self.burgers
-        return np.stack((-bu.alpha * (X[0] + bu.A * g), -bu.beta * (X[1] + bu.B * g)))
+        return self._relax_rate * (X + self._relax_modulus * g)
 
     # ------------------------------------------------------ points on the plate
-    def shapes_at(self, x: np.ndarray, y: np.ndarray):
-        """Return ``sin(alpha x)`` (n, NM), ``alpha cos(alpha x)`` (n, NM), ``sin(gamma y)`` (n, NN)."""
+    def shapes_at(self, x: np.ndarray, y: np.ndarray) -> "Shapes":
+        """Return the mode-shape factors at points ``(x, y)`` (m), see :class:`Shapes`."""
         ax = np.outer(np.asarray(x, dtype=float), self.alpha)
-        return np.sin(ax), np.cos(ax) * self.alpha, np.sin(np.outer(np.asarray(y, dtype=float), self.gamma))
+        return Shapes(np.sin(ax), np.cos(ax) * self.alpha,
+                      np.sin(np.outer(np.asarray(y, dtype=float), self.gamma)))
 
-    def modal_load(self, force: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def modal_load(self, force: np.ndarray, shapes: "Shapes") -> np.ndarray:
         """Return ``R_mn = sum_i F_i phi_mn(x_i, y_i)``, N, shape (NM, NN).
 
         Parameters
         ----------
         force : ndarray, shape (n,)
             Point loads, positive downward, N.
-        x, y : ndarray, shape (n,)
-            Load positions on the plate, m.
+        shapes : Shapes
+            Mode shapes at the load points (:meth:`shapes_at`).
         """
-        sx, _, sy = self.shapes_at(x, y)
-        return sx.T @ (np.asarray(force, dtype=float)[:, None] * sy)
+        return shapes.sx.T @ (np.asarray(force, dtype=float)[:, None] * shapes.sy)
 
-    def deflection(self, U: np.ndarray, U_dot: np.ndarray, x: np.ndarray, y: np.ndarray,
+    def deflection(self, U: np.ndarray, U_dot: np.ndarray, shapes: "Shapes",
                    vx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return ``w`` (m) and the rate along the path ``dw/dt + vx dw/dx`` (m/s).
 
@@ -401,14 +427,16 @@ class PavementModel:
         ----------
         U, U_dot : ndarray, shape (NM, NN)
             Modal amplitudes and rates.
-        x, y, vx : ndarray, shape (n,)
-            Points and their speed along x (m, m, m/s).
+        shapes : Shapes
+            Mode shapes at the ``n`` points (:meth:`shapes_at`).
+        vx : ndarray, shape (n,)
+            Speed of the points along x, m/s.
         """
-        sx, dsx, sy = self.shapes_at(x, y)
-        w = np.einsum("im,mn,in->i", sx, U, sy)
-        rate = np.einsum("im,mn,in->i", sx, U_dot, sy)
-        slope = np.einsum("im,mn,in->i", dsx, U, sy)
-        return w, rate + np.asarray(vx, dtype=float) * slope
+        sx, dsx, sy = shapes
+        w = ((sx @ U) * sy).sum(axis=1)
+        rate = ((sx @ U_dot) * sy).sum(axis=1)
+        slope = ((dsx @ U) * sy).sum(axis=1)
+        return w, rate + vx * slope
 
     def on_plate(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Return a boolean mask of the points that lie on the plate."""

@@ -1,0 +1,96 @@
+"""The pavement as a co-simulation unit: inputs ``F, x, y, vx``; outputs per INTERFACE.md."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..integrators import RK4, QuickDirect, SecondOrderState
+from ..unit import OffPlateError, Unit
+from .model import PavementModel, PavementParams
+
+__all__ = ["PavementUnit"]
+
+N_LOADS = 4
+
+
+class PavementUnit(Unit):
+    """Viscoelastic double-layer plate loaded by four moving tire forces.
+
+    Parameters
+    ----------
+    params : PavementParams
+        Validated on construction (raises :class:`~fmus.params.ParameterError`).
+    t0 : float
+        Start time, s.
+    """
+
+    INPUTS = {"F": N_LOADS, "x": N_LOADS, "y": N_LOADS, "vx": N_LOADS}
+
+    def __init__(self, params: PavementParams, t0: float = 0.0):
+        self.model = PavementModel(params)
+        self.p = self.model.p
+        super().__init__(self.p.dt, t0)
+        self.zhai = QuickDirect(self.p.dt)
+        self.rk4 = RK4(self.p.dt)
+        shape = (self.p.NM, self.p.NN)
+        self.state = QuickDirect.initial_state(np.zeros(shape), np.zeros(shape))
+        self.X = np.zeros((2,) + shape)
+        self.inputs["x"][:] = 0.5 * self.p.L   # a valid default position until set
+        self.inputs["y"][:] = 0.5 * self.p.B
+        self.probe = self.model.shapes_at([self.p.x_probe], [self.p.y_probe])
+        self._shapes_key = None
+        self._shapes = None
+
+    def check_on_plate(self) -> None:
+        """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
+        x, y = self.inputs["x"], self.inputs["y"]
+        off = ~self.model.on_plate(x, y)
+        if off.any():
+            i = int(np.argmax(off))
+            raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
+
+    def shapes(self):
+        """Mode shapes at the current load points (cached while the points do not move)."""
+        key = (self.inputs["x"].tobytes(), self.inputs["y"].tobytes())
+        if key != self._shapes_key:
+            self._shapes = self.model.shapes_at(self.inputs["x"], self.inputs["y"])
+            self._shapes_key = key
+        return self._shapes
+
+    def outputs(self) -> dict[str, Any]:
+        """Return every output at the current time from the state and the latest inputs."""
+        U, U_dot = self.state.q, self.state.v
+        w, w_dot = self.model.deflection(U, U_dot, self.shapes(), self.inputs["vx"])
+        wp, wp_dot = self.model.deflection(U, U_dot, self.probe, np.zeros(1))
+        return {"w": w, "wdot": w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]}
+
+    def do_step(self, step: float) -> None:
+        """Integrate one communication step with the loads held; see :class:`~fmus.unit.Unit`."""
+        self.check_on_plate()
+        super().do_step(step)
+
+    def _step_once(self) -> None:
+        U, U_dot = self.state.q, self.state.v
+        load = self.model.modal_load(self.inputs["F"], self.shapes())
+        a, g = self.model.acceleration(U, U_dot, self.X, load)
+        rate = self.model.internal_variable_rate
+        self.X = self.rk4.step(self.time, self.X, lambda _t, X: rate(X, g))
+        self.state = self.zhai.advance(self.state, a)
+        self.n += 1
+
+    def get_state(self) -> dict[str, Any]:
+        """Return a deep copy of the whole solver state (picklable)."""
+        s = self.state
+        return {**self._common_state(), "U": s.q.copy(), "U_dot": s.v.copy(),
+                "a_prev": s.a_prev.copy(), "steps": s.n, "X": self.X.copy()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state returned by :meth:`get_state`."""
+        self._restore_common(state)
+        self.state = SecondOrderState(np.array(state["U"], dtype=float, copy=True),
+                                      np.array(state["U_dot"], dtype=float, copy=True),
+                                      np.array(state["a_prev"], dtype=float, copy=True),
+                                      int(state["steps"]))
+        self.X = np.array(state["X"], dtype=float, copy=True)
+        self._shapes_key = None

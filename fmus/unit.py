@@ -1,0 +1,107 @@
+"""Base class of a co-simulation unit: a model with explicit state, inputs held over a step.
+
+A unit is what an FMU adapter wraps: it knows its inputs, computes its outputs from the
+current state and the *latest* inputs (so feedthrough is right when a master sets inputs
+and reads outputs at the same communication point), integrates a communication step as a
+whole number of internal steps with the inputs held, and snapshots its whole state.
+It never imports pythonfmu or fmpy.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Unit", "StepSizeError", "NonFiniteInputError", "OffPlateError"]
+
+
+class StepSizeError(ValueError):
+    """The communication step is not a positive whole multiple of the internal step."""
+
+    def __init__(self, step: float, dt: float):
+        self.step, self.dt = step, dt
+        super().__init__(f"communication step {step!r} s is not a positive integer multiple "
+                         f"of the internal step dt = {dt!r} s")
+
+
+class NonFiniteInputError(ValueError):
+    """An input holds NaN or infinity."""
+
+    def __init__(self, name: str, value: float):
+        self.name, self.value = name, value
+        super().__init__(f"input `{name}` is not finite: {value!r}")
+
+
+class OffPlateError(RuntimeError):
+    """A load or contact point lies outside the plate."""
+
+    def __init__(self, wheel: int, x: float, y: float, t: float):
+        self.wheel, self.x, self.y, self.t = wheel, x, y, t
+        super().__init__(f"tire {wheel} is off the plate at t = {t:.9g} s: "
+                         f"contact point (x, y) = ({x:.9g}, {y:.9g}) m")
+
+
+def steps_in(step: float, dt: float) -> int:
+    """Return the number of internal steps in a communication step, or raise."""
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0.0):
+        raise StepSizeError(step, dt)
+    k = round(step / dt)
+    if k < 1 or abs(k * dt - step) > 1e-9 * max(step, dt):
+        raise StepSizeError(step, dt)
+    return int(k)
+
+
+class Unit:
+    """Common machinery; subclasses define ``INPUTS``, ``_step_once`` and the state."""
+
+    #: input name -> length of its vector
+    INPUTS: dict[str, int] = {}
+
+    def __init__(self, dt: float, t0: float = 0.0):
+        self.dt = float(dt)
+        self.t0 = float(t0)
+        self.n = 0
+        self.inputs = {name: np.zeros(size) for name, size in self.INPUTS.items()}
+
+    @property
+    def time(self) -> float:
+        """Current time ``t0 + n * dt``, s."""
+        return self.t0 + self.n * self.dt
+
+    def set_input(self, name: str, index: int, value: float) -> None:
+        """Set element ``index`` (0-based) of input vector ``name``."""
+        self.inputs[name][index] = value
+
+    def check_inputs(self) -> None:
+        """Raise :class:`NonFiniteInputError` naming the first non-finite input."""
+        for name, values in self.inputs.items():
+            bad = ~np.isfinite(values)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise NonFiniteInputError(f"{name}[{i + 1}]", float(values[i]))
+
+    def do_step(self, step: float) -> None:
+        """Integrate one communication step of ``step`` seconds, inputs held."""
+        k = steps_in(step, self.dt)
+        self.check_inputs()
+        for _ in range(k):
+            self._step_once()
+
+    def _step_once(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def get_state(self) -> dict[str, Any]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def set_state(self, state: dict[str, Any]) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _common_state(self) -> dict[str, Any]:
+        return {"n": self.n, "t0": self.t0,
+                "inputs": {k: v.copy() for k, v in self.inputs.items()}}
+
+    def _restore_common(self, state: dict[str, Any]) -> None:
+        self.n = int(state["n"])
+        self.t0 = float(state["t0"])
+        self.inputs = {k: np.array(v, dtype=float, copy=True) for k, v in state["inputs"].items()}
