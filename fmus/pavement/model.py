@@ -110,7 +110,8 @@ class PavementParams:
         check.choice("modal_coupling", COUPLINGS)
         for name, extent in (("x_probe", self.L), ("y_probe", self.B)):
             value = getattr(self, name)
-            if isinstance(value, (int, float)) and isinstance(extent, (int, float)):
+            if (isinstance(value, (int, float)) and isinstance(extent, (int, float))
+                    and math.isfinite(extent) and extent > 0):
                 check.require(0.0 <= value <= extent, name, value,
                               f"must lie on the plate, in [0, {extent}]")
         return check.problems

@@ -1,0 +1,120 @@
+"""Command line interface: ``vrcosim run | modes | build-fmus | ...``.
+
+Exit status: 0 on success, 2 for bad input (scenario problems, unknown options), 3 when
+a run stopped early (its partial results are written), 130 when interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Optional, Sequence
+
+from .scenario import MASTERS, ScenarioError, load_scenario
+
+__all__ = ["main", "build_parser"]
+
+EXIT_BAD_INPUT = 2
+EXIT_STOPPED = 3
+
+
+def _add_scenario_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help="scenario TOML file or built-in name (default: paper)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="SECTION.KEY=VALUE",
+                        help="override a scenario value, e.g. --set vehicle.B0=0.02 (repeatable)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``vrcosim``."""
+    parser = argparse.ArgumentParser(
+        prog="vrcosim",
+        description="Vehicle-road coupled dynamics as FMI co-simulation "
+                    "(nonlinear 7-DOF truck + viscoelastic double-layer pavement).")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario and write results.csv, a summary and plots")
+    _add_scenario_args(run)
+    run.add_argument("--master", choices=MASTERS, default=None,
+                     help="master algorithm (default: the scenario's simulation.master)")
+    run.add_argument("--out", default="out", help="output folder (default: out)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    modes = sub.add_parser("modes", help="linear natural frequencies and the step stability limit")
+    _add_scenario_args(modes)
+    modes.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+    build = sub.add_parser("build-fmus", help="build Vehicle.fmu and Pavement.fmu")
+    build.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
+    return parser
+
+
+def _cmd_modes(args) -> int:
+    from .modes import modes_report
+
+    scenario = load_scenario(args.scenario, args.overrides, check_stability=False)
+    report = modes_report(scenario.vehicle, scenario.pavement)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    names = ["roll", "pitch", "bounce", "wheel hop", "wheel hop", "wheel hop", "wheel hop"]
+    print("Vehicle (rigid road), Hz:")
+    for name, f in zip(names, report["vehicle"]):
+        print(f"  {f:10.4f}  {name}")
+    pav = report["pavement"]
+    pp = scenario.pavement
+    print(f"Pavement, {pp.NM} x {pp.NN} modes, Hz: {pav[0]:.4f} ... {pav[-1]:.4f}")
+    shown = pav if len(pav) <= 12 else pav[:6] + pav[-6:]
+    print("  " + "  ".join(f"{f:.3f}" for f in shown) + ("  (first and last six)" if len(pav) > 12 else ""))
+    print(f"Stability limit of the step 2/omega_max (coupled, linearised): {report['dt_max'] * 1e3:.4f} ms")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .runner import run_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    master = args.master or scenario.simulation.master
+    out = Path(args.out)
+    result = run_scenario(scenario, out, master=master, progress=not args.quiet,
+                          plots=not args.no_plots)
+    print((out / "summary.txt").read_text(), end="")
+    for kind, path in result.files.items():
+        print(f"wrote {kind:8s} {path}")
+    if result.stopped:
+        print(f"vrcosim: run stopped early: {result.stopped}; results up to that point are written",
+              file=sys.stderr)
+        return 130 if "interrupted" in result.stopped else EXIT_STOPPED
+    return 0
+
+
+def _cmd_build(args) -> int:
+    from fmus.build import main_build
+
+    return main_build(args.out)
+
+
+COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of the ``vrcosim`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ScenarioError as err:
+        print(f"vrcosim: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValueError as err:
+        print(f"vrcosim: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("vrcosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,298 @@
+"""Scenario files: TOML with ``[vehicle]``, ``[pavement]`` and ``[simulation]`` sections.
+
+A scenario is validated as a whole before any simulation: unknown keys, values of the
+wrong type, values out of range (the models' own validation), an unknown master, a
+communication step that is not a multiple of the internal steps and a step above the
+stability limit each give one :class:`~fmus.params.Problem`, and
+:class:`ScenarioError` carries them all.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Optional
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from fmus.params import Problem
+from fmus.pavement.model import PavementParams
+from fmus.vehicle.model import VehicleParams
+
+__all__ = ["Scenario", "Simulation", "ScenarioError", "load_scenario", "parse_override",
+           "apply_overrides", "MASTERS", "builtin_scenario_path"]
+
+MASTERS = ("jacobi", "jacobi-lagged", "gauss-seidel", "iterative", "monolithic")
+SECTIONS = {"vehicle": VehicleParams, "pavement": PavementParams}
+
+
+class ScenarioError(ValueError):
+    """Raised when a scenario has problems; ``problems`` lists each with key and value."""
+
+    def __init__(self, problems: Iterable[Problem], source: str = "scenario"):
+        self.problems = list(problems)
+        self.source = source
+        lines = "\n".join(f"  - {p}" for p in self.problems)
+        super().__init__(f"{len(self.problems)} problem(s) in {source}:\n{lines}")
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The ``[simulation]`` section.
+
+    Attributes
+    ----------
+    stop_time : float
+        End time, s.
+    communication_step : float
+        Step between communication points, s (a multiple of both units' ``dt``).
+    master : str
+        One of :data:`MASTERS`.
+    output_interval : int
+        Record every ``output_interval``-th communication point.
+    tolerance : float
+        Interface residual tolerance of the ``iterative`` master (relative).
+    max_iterations : int
+        Iteration cap of the ``iterative`` master.
+    """
+
+    stop_time: float = 20.0
+    communication_step: float = 1e-3
+    master: str = "monolithic"
+    output_interval: int = 1
+    tolerance: float = 1e-10
+    max_iterations: int = 20
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: parameter objects of both units and the simulation settings."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    pavement: PavementParams = field(default_factory=PavementParams)
+    simulation: Simulation = field(default_factory=Simulation)
+    name: str = "paper"
+    source: str = "built-in"
+
+    def fmu_parameters(self, section: str) -> dict[str, Any]:
+        """Return the section's parameters by FMU variable name (``m_t[1]`` ...)."""
+        params = getattr(self, section)
+        out = {}
+        for f in dataclasses.fields(params):
+            value = getattr(params, f.name)
+            if isinstance(value, tuple):
+                out.update({f"{f.name}[{i}]": v for i, v in enumerate(value, start=1)})
+            else:
+                out[f.name] = value
+        return out
+
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        """Return ``{section: {key: value}}`` of every setting (for sidecars and SSP)."""
+        return {"vehicle": self.fmu_parameters("vehicle"),
+                "pavement": self.fmu_parameters("pavement"),
+                "simulation": dataclasses.asdict(self.simulation)}
+
+
+def builtin_scenario_path(name: str) -> Optional[Path]:
+    """Return the path of a built-in scenario (``scenarios/NAME.toml``), if it exists."""
+    here = Path(__file__).resolve().parent
+    for folder in (here / "scenarios", here.parent / "scenarios"):
+        candidate = folder / f"{name}.toml"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value`` (value in TOML syntax, bare words as strings)."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ScenarioError([Problem(text, text, "must have the form section.key=value")], "--set")
+    lhs, rhs = text.split("=", 1)
+    section, key = lhs.strip().split(".", 1)
+    rhs = rhs.strip()
+    try:
+        value = tomllib.loads(f"v = {rhs}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = rhs
+    return section, key.strip().strip('"'), value
+
+
+def _type_problem(key: str, value: Any, expected: Any) -> Optional[str]:
+    if isinstance(expected, bool):
+        return None if isinstance(value, bool) else "must be true or false"
+    if isinstance(expected, int):
+        return None if isinstance(value, int) and not isinstance(value, bool) else "must be an integer"
+    if isinstance(expected, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return None if ok else "must be a number"
+    if isinstance(expected, str):
+        return None if isinstance(value, str) else "must be a string"
+    return None
+
+
+def _section_values(section: str, raw: dict, problems: list[Problem]) -> dict[str, Any]:
+    """Turn TOML keys (``m_t = [...]`` or ``"m_t[1]" = 190``) into dataclass fields."""
+    cls = SECTIONS[section]
+    defaults = cls()
+    values: dict[str, Any] = {}
+    for key, value in raw.items():
+        base, index = key, None
+        if key.endswith("]") and "[" in key:
+            base, idx = key[:-1].split("[", 1)
+            index = int(idx) if idx.isdigit() else -1
+        fields = {f.name for f in dataclasses.fields(cls)}
+        if base not in fields:
+            problems.append(Problem(f"{section}.{key}", value, "is not a known parameter"))
+            continue
+        default = getattr(defaults, base)
+        if isinstance(default, tuple):
+            current = list(values.get(base, default))
+            if index is None:
+                if not isinstance(value, list) or len(value) != len(default):
+                    problems.append(Problem(f"{section}.{key}", value,
+                                            f"must be a list of {len(default)} numbers"))
+                    continue
+                items = list(enumerate(value))
+            elif not 1 <= index <= len(default):
+                problems.append(Problem(f"{section}.{key}", value, f"index must be 1..{len(default)}"))
+                continue
+            else:
+                items = [(index - 1, value)]
+            for i, item in items:
+                msg = _type_problem(key, item, default[i])
+                if msg:
+                    problems.append(Problem(f"{section}.{key}", item, msg))
+                else:
+                    current[i] = float(item)
+            values[base] = tuple(current)
+        else:
+            msg = _type_problem(key, value, default)
+            if msg:
+                problems.append(Problem(f"{section}.{key}", value, msg))
+            else:
+                values[base] = float(value) if isinstance(default, float) else value
+    return values
+
+
+def _simulation_values(raw: dict, problems: list[Problem]) -> dict[str, Any]:
+    defaults = Simulation()
+    values = {}
+    for key, value in raw.items():
+        if not hasattr(defaults, key):
+            problems.append(Problem(f"simulation.{key}", value, "is not a known setting"))
+            continue
+        msg = _type_problem(key, value, getattr(defaults, key))
+        if msg:
+            problems.append(Problem(f"simulation.{key}", value, msg))
+        else:
+            values[key] = float(value) if isinstance(getattr(defaults, key), float) else value
+    return values
+
+
+def _check_simulation(sim: Simulation, vp: VehicleParams, pp: PavementParams,
+                      problems: list[Problem]) -> None:
+    if sim.master not in MASTERS:
+        problems.append(Problem("simulation.master", sim.master, f"must be one of {', '.join(MASTERS)}"))
+    if not (math.isfinite(sim.stop_time) and sim.stop_time > 0):
+        problems.append(Problem("simulation.stop_time", sim.stop_time, "must be positive"))
+    if sim.output_interval < 1:
+        problems.append(Problem("simulation.output_interval", sim.output_interval, "must be >= 1"))
+    if sim.max_iterations < 1:
+        problems.append(Problem("simulation.max_iterations", sim.max_iterations, "must be >= 1"))
+    if not sim.tolerance > 0:
+        problems.append(Problem("simulation.tolerance", sim.tolerance, "must be positive"))
+    h = sim.communication_step
+    if not (math.isfinite(h) and h > 0):
+        problems.append(Problem("simulation.communication_step", h, "must be positive"))
+        return
+    if sim.master == "monolithic":
+        return
+    for name, dt in (("vehicle.dt", vp.dt), ("pavement.dt", pp.dt)):
+        if isinstance(dt, float) and dt > 0:
+            k = round(h / dt)
+            if k < 1 or abs(k * dt - h) > 1e-9 * h:
+                problems.append(Problem("simulation.communication_step", h,
+                                        f"must be a whole multiple of {name} = {dt} s"))
+
+
+def _stability(vp: VehicleParams, pp: PavementParams, problems: list[Problem]) -> None:
+    from .modes import stability_limit
+
+    limit = stability_limit(vp, pp)
+    for name, dt in (("vehicle.dt", vp.dt), ("pavement.dt", pp.dt)):
+        if dt >= limit:
+            problems.append(Problem(name, dt, f"is above the stability limit 2/omega_max = {limit:.6g} s"))
+
+
+def build_scenario(data: dict, overrides: Iterable[tuple[str, str, Any]] = (), *,
+                   name: str = "scenario", source: str = "scenario",
+                   check_stability: bool = True) -> Scenario:
+    """Validate a scenario given as ``{section: {key: value}}`` plus overrides.
+
+    Raises
+    ------
+    ScenarioError
+        With one problem per bad key or value; nothing is simulated.
+    """
+    problems: list[Problem] = []
+    data = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    for section, key, value in overrides:
+        if section not in ("vehicle", "pavement", "simulation"):
+            problems.append(Problem(f"{section}.{key}", value, "unknown section (vehicle, pavement, simulation)"))
+            continue
+        data.setdefault(section, {})[key] = value
+    for section, raw in data.items():
+        if section not in ("vehicle", "pavement", "simulation"):
+            problems.append(Problem(section, raw, "is not a known section (vehicle, pavement, simulation)"))
+        elif not isinstance(raw, dict):
+            problems.append(Problem(section, raw, "must be a table"))
+    vp = VehicleParams(**_section_values("vehicle", data.get("vehicle", {}) or {}, problems))
+    pp = PavementParams(**_section_values("pavement", data.get("pavement", {}) or {}, problems))
+    sim = Simulation(**_simulation_values(data.get("simulation", {}) or {}, problems))
+    model_problems = ([Problem(f"vehicle.{p.field}", p.value, p.message) for p in vp.problems()]
+                      + [Problem(f"pavement.{p.field}", p.value, p.message) for p in pp.problems()])
+    problems += model_problems
+    _check_simulation(sim, vp, pp, problems)
+    if check_stability and not model_problems:
+        _stability(vp, pp, problems)
+    if problems:
+        raise ScenarioError(problems, source)
+    return Scenario(vp, pp, sim, name=name, source=source)
+
+
+def load_scenario(path_or_name: Optional[str] = None,
+                  overrides: Iterable[str] = (), check_stability: bool = True) -> Scenario:
+    """Load and validate a scenario file (or a built-in name; default ``"paper"``).
+
+    Parameters
+    ----------
+    path_or_name : str, optional
+        Path to a ``.toml`` file, or the name of a built-in scenario.
+    overrides : iterable of str
+        ``section.key=value`` strings, applied after the file.
+    """
+    target = path_or_name or "paper"
+    path = Path(target)
+    if not path.is_file():
+        builtin = builtin_scenario_path(target)
+        if builtin is None:
+            raise ScenarioError([Problem("scenario", target, "is neither a file nor a built-in scenario")], target)
+        path = builtin
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError([Problem("scenario", str(path), f"is not valid TOML ({err})")], str(path)) from None
+    parsed = [parse_override(o) for o in overrides]
+    return build_scenario(data, parsed, name=path.stem, source=str(path), check_stability=check_stability)
+
+
+def apply_overrides(scenario: Scenario, overrides: Iterable[str]) -> Scenario:
+    """Return a new validated scenario with ``section.key=value`` overrides applied."""
+    base = scenario.as_dict()
+    return build_scenario(base, [parse_override(o) for o in overrides], name=scenario.name,
+                          source=scenario.source)
