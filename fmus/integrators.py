@@ -92,7 +92,10 @@ class QuickDirect:
     PSI = 0.5
 
     def __init__(self, dt: float):
-        self.dt = check_step(dt)
+        self.dt = h = check_step(dt)
+        self._half_h2 = 0.5 * h * h
+        self._cq_now, self._cq_prev = (0.5 + self.PSI) * h * h, self.PSI * h * h
+        self._cv_now, self._cv_prev = (1.0 + self.PHI) * h, self.PHI * h
 
     def coefficients(self, n: int) -> tuple[float, float]:
         """Return ``(phi, psi)`` for step number ``n`` (0-based)."""
@@ -122,18 +125,18 @@ class QuickDirect:
         Returns
         -------
         SecondOrderState
-            State at step ``n + 1``; its ``a_prev`` is ``a``.
+            State at step ``n + 1``; its ``a_prev`` is ``a`` (kept, not copied: the
+            caller must not modify ``a`` afterwards).
         """
-        phi, psi = self.coefficients(state.n)
         h = self.dt
         q, v, a_prev = state.q, state.v, state.a_prev
-        if state.n == 0:
-            q_new = q + v * h + (0.5 * h * h) * a
+        if state.n == 0:   # phi = psi = 0: Taylor start-up, a_prev unused
+            q_new = q + v * h + self._half_h2 * a
             v_new = v + h * a
         else:
-            q_new = q + v * h + ((0.5 + psi) * h * h) * a - (psi * h * h) * a_prev
-            v_new = v + ((1.0 + phi) * h) * a - (phi * h) * a_prev
-        return SecondOrderState(q_new, v_new, np.array(a, dtype=float, copy=True), state.n + 1)
+            q_new = q + v * h + self._cq_now * a - self._cq_prev * a_prev
+            v_new = v + self._cv_now * a - self._cv_prev * a_prev
+        return SecondOrderState(q_new, v_new, a, state.n + 1)
 
     def step(self, state: SecondOrderState,
              acceleration: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> SecondOrderState:
@@ -181,3 +184,22 @@ class RK4:
         k3 = f(t + self.C[2] * h, x + (self.A[1] * h) * k2)
         k4 = f(t + self.C[3] * h, x + (self.A[2] * h) * k3)
         return x + h * (self.B[0] * k1 + self.B[1] * k2 + self.B[2] * k3 + self.B[3] * k4)
+
+    def amplification(self, rate: np.ndarray) -> np.ndarray:
+        """Return ``R(z) - 1`` with ``z = rate * dt`` and ``R`` the RK4 stability polynomial.
+
+        For a linear system ``x' = rate * (x + c)`` with ``rate`` and ``c`` constant over
+        the step, one RK4 step is exactly ``x + (R(z) - 1) (x + c)``; see
+        :meth:`step_linear`.
+        """
+        z = np.asarray(rate, dtype=float) * self.dt
+        return z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+
+    def step_linear(self, x: np.ndarray, gain: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """One RK4 step of ``x' = rate * (x + offset)`` with ``gain = amplification(rate)``.
+
+        Algebraically identical to :meth:`step` for this right-hand side (the four stages
+        of RK4 applied to a linear, autonomous system collapse to its stability
+        polynomial), at a fraction of the cost.
+        """
+        return x + gain * (x + offset)

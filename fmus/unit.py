@@ -85,8 +85,12 @@ class Unit:
         """Integrate one communication step of ``step`` seconds, inputs held."""
         k = steps_in(step, self.dt)
         self.check_inputs()
+        self.check_before_step()
         for _ in range(k):
             self._step_once()
+
+    def check_before_step(self) -> None:
+        """Hook: raise if the (finite) inputs do not allow a step."""
 
     def _step_once(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError

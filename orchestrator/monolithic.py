@@ -106,24 +106,24 @@ class MonolithicSolver:
     def evaluate(self, state: CoupledState) -> Snapshot:
         """Exchange in dependency order at the current state and return the accelerations."""
         t = self.time(state.n)
-        x, y, vx = vehicle.contact_points(self.vp, t)
-        off = ~self.pavement.on_plate(x, y)
-        if off.any():
+        contact = vehicle.contact_points(self.vp, t)
+        x, y, vx = contact
+        if not self.pavement.all_on_plate(x, y):
+            off = ~self.pavement.on_plate(x, y)
             i = int(np.argmax(off))
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), t)
         U, U_dot = state.pavement.q, state.pavement.v
         shapes = self.pavement.shapes_at(x, y)
         w, w_dot = self.pavement.deflection(U, U_dot, shapes, vx)
-        a_v, tires = vehicle.accelerations(self.vp, t, state.vehicle.q, state.vehicle.v, w, w_dot)
+        a_v, tires = vehicle.accelerations(self.vp, t, state.vehicle.q, state.vehicle.v, w, w_dot,
+                                           contact)
         load = self.pavement.modal_load(tires.on_pavement, shapes)
         a_p, g = self.pavement.acceleration(U, U_dot, state.X, load)
         return Snapshot(t, x, y, vx, w, w_dot, tires, a_v, a_p, g)
 
     def advance(self, state: CoupledState, snap: Snapshot) -> CoupledState:
         """Take one step from ``state`` given its :meth:`evaluate` snapshot."""
-        g = snap.g
-        t = self.time(state.n)
-        X = self.rk4.step(t, state.X, lambda _t, X: self.pavement.internal_variable_rate(X, g))
+        X = self.pavement.internal_variable_step(self.rk4, state.X, snap.g)
         return CoupledState(self.zhai.advance(state.vehicle, snap.a_vehicle),
                             self.zhai.advance(state.pavement, snap.a_pavement), X, state.n + 1)
 

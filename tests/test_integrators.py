@@ -98,3 +98,13 @@ def test_step_validation_names_argument_and_value(cls, bad):
     with pytest.raises(ValueError) as err:
         cls(bad)
     assert "`dt`" in str(err.value) and repr(bad) in str(err.value)
+
+
+def test_rk4_linear_step_equals_the_four_stage_step():
+    rate = np.array([-9.8, -0.36]).reshape(2, 1)
+    offset = np.array([[1.0, -2.0], [0.5, 3.0]])
+    x0 = np.array([[0.1, 0.2], [-0.3, 0.4]])
+    solver = RK4(1e-3)
+    staged = solver.step(0.0, x0, lambda t, x: rate * (x + offset))
+    fast = solver.step_linear(x0, solver.amplification(rate), offset)
+    np.testing.assert_allclose(fast, staged, rtol=1e-14, atol=1e-16)

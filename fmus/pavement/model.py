@@ -259,6 +259,7 @@ class PavementModel:
         bu = self.burgers
         self._relax_rate = np.array([-bu.alpha, -bu.beta]).reshape(2, 1, 1)
         self._relax_modulus = np.array([bu.A, bu.B]).reshape(2, 1, 1)
+        self._relax_gain, self._relax_gain_dt = None, None
         self.has_nonlinear = (p.beta5, p.beta6, p.beta7) != (0.0, 0.0, 0.0)
         e_top = p.E1 / (1 - p.mu1 ** 2)
         g_top = p.E1 / (2 * (1 + p.mu1))
@@ -395,6 +396,19 @@ class PavementModel:
             rhs = rhs - X[0] - X[1]
         return rhs / self.modal_mass, g
 
+    def internal_variable_step(self, rk4, X: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Advance ``X = (X1, X2)`` by one RK4 step with ``g`` (so ``U``) frozen (eq. 9.63).
+
+        Uses :meth:`fmus.integrators.RK4.step_linear`, exact RK4 for this linear system.
+        """
+        if not self.p.viscoelastic:
+            return X
+        key = rk4.dt
+        if self._relax_gain_dt != key:
+            self._relax_gain = rk4.amplification(self._relax_rate)
+            self._relax_gain_dt = key
+        return rk4.step_linear(X, self._relax_gain, self._relax_modulus * g)
+
     def internal_variable_rate(self, X: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Return ``dX/dt`` for ``X = (X1, X2)``, shape (2, NM, NN) (eq. 9.54)."""
         if not self.p.viscoelastic:
@@ -438,6 +452,11 @@ class PavementModel:
         rate = ((sx @ U_dot) * sy).sum(axis=1)
         slope = ((dsx @ U) * sy).sum(axis=1)
         return w, rate + vx * slope
+
+    def all_on_plate(self, x: np.ndarray, y: np.ndarray) -> bool:
+        """Return True if every point lies on the plate (fast path of :meth:`on_plate`)."""
+        L, B = self.p.L, self.p.B
+        return all(0.0 <= xi <= L for xi in x.tolist()) and all(0.0 <= yi <= B for yi in y.tolist())
 
     def on_plate(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Return a boolean mask of the points that lie on the plate."""

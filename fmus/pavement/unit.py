@@ -45,8 +45,8 @@ class PavementUnit(Unit):
     def check_on_plate(self) -> None:
         """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
         x, y = self.inputs["x"], self.inputs["y"]
-        off = ~self.model.on_plate(x, y)
-        if off.any():
+        if not self.model.all_on_plate(x, y):
+            off = ~self.model.on_plate(x, y)
             i = int(np.argmax(off))
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
 
@@ -65,17 +65,15 @@ class PavementUnit(Unit):
         wp, wp_dot = self.model.deflection(U, U_dot, self.probe, np.zeros(1))
         return {"w": w, "wdot": w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]}
 
-    def do_step(self, step: float) -> None:
-        """Integrate one communication step with the loads held; see :class:`~fmus.unit.Unit`."""
+    def check_before_step(self) -> None:
+        """Refuse to step with a load point off the plate."""
         self.check_on_plate()
-        super().do_step(step)
 
     def _step_once(self) -> None:
         U, U_dot = self.state.q, self.state.v
         load = self.model.modal_load(self.inputs["F"], self.shapes())
         a, g = self.model.acceleration(U, U_dot, self.X, load)
-        rate = self.model.internal_variable_rate
-        self.X = self.rk4.step(self.time, self.X, lambda _t, X: rate(X, g))
+        self.X = self.model.internal_variable_step(self.rk4, self.X, g)
         self.state = self.zhai.advance(self.state, a)
         self.n += 1
 

@@ -13,6 +13,7 @@ round-off.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -140,6 +141,24 @@ class VehicleParams:
             return self
         return dataclasses.replace(self, beta1=0.0, beta2=0.0, beta3=0.0, beta4=0.0)
 
+    @functools.cached_property
+    def arrays(self) -> "VehicleArrays":
+        """Per-wheel constants as numpy arrays, computed once per parameter object."""
+        d_f, d_r = 0.5 * self.l_f, 0.5 * self.l_r
+        a = np.array([-self.l1, self.l2, -self.l1, self.l2])
+        b = np.array([-d_f, -d_r, d_f, d_r])
+        return VehicleArrays(
+            np.array(self.k_s, dtype=float), np.array(self.c_s, dtype=float),
+            np.array(self.k_t, dtype=float), np.array(self.c_t, dtype=float),
+            a, b, np.vstack([np.ones(N_WHEELS), a, b]),
+            np.array([self.m_b, self.I_p, self.I_r, *self.m_t], dtype=float),
+            np.array([-d_f, -d_r, d_f, d_r]))
+
+    @functools.cached_property
+    def arrays_static(self) -> np.ndarray:
+        """Static wheel loads, N, shape (4,) (see :func:`static_wheel_loads`)."""
+        return static_wheel_loads(self)
+
     @property
     def damper_exponent(self) -> float:
         """Exponent of the suspension damper law: 1.25 when nonlinear, else 1."""
@@ -149,6 +168,20 @@ class VehicleParams:
     def wheelbase(self) -> float:
         """Distance between the front and rear axle, m."""
         return self.l1 + self.l2
+
+
+class VehicleArrays(NamedTuple):
+    """Per-wheel constants of :class:`VehicleParams` as arrays (see ``VehicleParams.arrays``)."""
+
+    k_s: np.ndarray
+    c_s: np.ndarray
+    k_t: np.ndarray
+    c_t: np.ndarray
+    a: np.ndarray          # pitch lever arms, m
+    b: np.ndarray          # roll lever arms, m
+    corner_map: np.ndarray  # (3, 4): rows 1, a, b -- corner = corner_map.T @ (z_b, theta, phi)
+    mass: np.ndarray       # (7,) mass-matrix diagonal
+    y_offset: np.ndarray   # (4,) contact point across the road relative to y0, m
 
 
 class TireForces(NamedTuple):
@@ -168,15 +201,12 @@ class TireForces(NamedTuple):
 
 def lever_arms(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     """Return the pitch and roll lever arms ``(a, b)`` of the four corners, m, shape (4,)."""
-    d_f, d_r = 0.5 * p.l_f, 0.5 * p.l_r
-    a = np.array([-p.l1, p.l2, -p.l1, p.l2])
-    b = np.array([-d_f, -d_r, d_f, d_r])
-    return a, b
+    return p.arrays.a.copy(), p.arrays.b.copy()
 
 
 def mass_diagonal(p: VehicleParams) -> np.ndarray:
     """Return the diagonal of the mass matrix, shape (7,) (kg and kg m^2)."""
-    return np.array([p.m_b, p.I_p, p.I_r, *p.m_t], dtype=float)
+    return p.arrays.mass.copy()
 
 
 def contact_points(p: VehicleParams, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -189,9 +219,8 @@ def contact_points(p: VehicleParams, t: float) -> tuple[np.ndarray, np.ndarray, 
     """
     front = p.x0 + p.v * t
     rear = front - p.wheelbase
-    d_f, d_r = 0.5 * p.l_f, 0.5 * p.l_r
     x = np.array([front, rear, front, rear])
-    y = np.array([p.y0 - d_f, p.y0 - d_r, p.y0 + d_f, p.y0 + d_r])
+    y = p.y0 + p.arrays.y_offset
     vx = np.full(N_WHEELS, float(p.v))
     return x, y, vx
 
@@ -235,7 +264,7 @@ def suspension_force(p: VehicleParams, s: np.ndarray, s_dot: np.ndarray) -> np.n
     s, s_dot : ndarray, shape (4,)
         Suspension compression ``z_c - z_t`` (m) and its rate (m/s).
     """
-    k_s, c_s = np.asarray(p.k_s), np.asarray(p.c_s)
+    k_s, c_s = p.arrays.k_s, p.arrays.c_s
     sign = np.sign(s_dot)
     spring = k_s * s * (1.0 + p.beta2 * s + p.beta3 * s * s)
     damper = c_s * (1.0 + p.beta4 * sign) * sign * np.abs(s_dot) ** p.damper_exponent
@@ -250,12 +279,12 @@ def tire_force(p: VehicleParams, delta: np.ndarray, delta_dot: np.ndarray) -> np
     delta, delta_dot : ndarray, shape (4,)
         Tire compression ``z_t - r - w`` (m) and its rate (m/s).
     """
-    k_t, c_t = np.asarray(p.k_t), np.asarray(p.c_t)
+    k_t, c_t = p.arrays.k_t, p.arrays.c_t
     return k_t * delta * (1.0 + p.beta1 * delta) + c_t * delta_dot
 
 
 def tire_forces(p: VehicleParams, t: float, q: np.ndarray, v: np.ndarray,
-                w: np.ndarray, w_dot: np.ndarray) -> TireForces:
+                w: np.ndarray, w_dot: np.ndarray, contact=None) -> TireForces:
     """Return the tire forces at time ``t`` for the state ``(q, v)`` and pavement inputs.
 
     Parameters
@@ -268,13 +297,15 @@ def tire_forces(p: VehicleParams, t: float, q: np.ndarray, v: np.ndarray,
         Generalised displacements and velocities.
     w, w_dot : ndarray, shape (4,)
         Pavement deflection under each tire (m) and its rate along the contact path (m/s).
+    contact : tuple of ndarray, optional
+        ``contact_points(p, t)`` if the caller already has it.
     """
-    x, _, vx = contact_points(p, t)
+    x, _, vx = contact if contact is not None else contact_points(p, t)
     r, slope = roughness(p, x)
     delta = q[3:] - r - w
     delta_dot = v[3:] - vx * slope - w_dot
     dynamic = tire_force(p, delta, delta_dot)
-    static = static_wheel_loads(p) if (p.static_load or p.tire_liftoff) else None
+    static = p.arrays_static if (p.static_load or p.tire_liftoff) else None
     if p.tire_liftoff:
         dynamic = np.maximum(dynamic + static, 0.0) - static
     on_pavement = dynamic + static if p.static_load else dynamic
@@ -292,23 +323,16 @@ def generalized_forces(p: VehicleParams, q: np.ndarray, v: np.ndarray,
     wheel_force : ndarray, shape (4,)
         Dynamic tire force acting on each wheel (compression positive), N.
     """
-    a, b = lever_arms(p)
-    corner = q[0] + a * q[1] + b * q[2]
-    corner_rate = v[0] + a * v[1] + b * v[2]
-    f_s = suspension_force(p, corner - q[3:], corner_rate - v[3:])
-    out = np.empty(N_DOF)
-    out[0] = -f_s.sum()
-    out[1] = -(a * f_s).sum()
-    out[2] = -(b * f_s).sum()
-    out[3:] = f_s - wheel_force
-    return out
+    corner_map = p.arrays.corner_map
+    f_s = suspension_force(p, q[:3] @ corner_map - q[3:], v[:3] @ corner_map - v[3:])
+    return np.concatenate((-(corner_map @ f_s), f_s - wheel_force))
 
 
 def accelerations(p: VehicleParams, t: float, q: np.ndarray, v: np.ndarray,
-                  w: np.ndarray, w_dot: np.ndarray) -> tuple[np.ndarray, TireForces]:
+                  w: np.ndarray, w_dot: np.ndarray, contact=None) -> tuple[np.ndarray, TireForces]:
     """Return the accelerations (shape (7,)) and the tire forces at time ``t``."""
-    forces = tire_forces(p, t, q, v, w, w_dot)
-    return generalized_forces(p, q, v, forces.on_wheel) / mass_diagonal(p), forces
+    forces = tire_forces(p, t, q, v, w, w_dot, contact)
+    return generalized_forces(p, q, v, forces.on_wheel) / p.arrays.mass, forces
 
 
 def stiffness_jacobian(p: VehicleParams, eps: float = 1e-7) -> np.ndarray:

@@ -1,0 +1,65 @@
+"""The vrcosim command line: modes, run, overrides, bad input."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+from orchestrator.cli import main
+from orchestrator.results import column_names
+
+
+def test_modes_json(capsys):
+    assert main(["modes", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"vehicle", "pavement", "dt_max"}
+    assert len(report["vehicle"]) == 7 and len(report["pavement"]) == 100
+    assert report["vehicle"][2] == pytest.approx(1.6303, abs=5e-5)
+    assert report["dt_max"] == pytest.approx(2 / (2 * np.pi * max(report["pavement"])), rel=1e-3)
+
+
+def test_modes_table_and_override(capsys):
+    assert main(["modes", "--set", "pavement.NM=4", "--set", "pavement.NN=3"]) == 0
+    out = capsys.readouterr().out
+    assert "4 x 3 modes" in out and "Stability limit" in out
+
+
+def test_run_monolithic_writes_fmpy_readable_csv_sidecar_summary_and_plot(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", "--master", "monolithic", "--set", "simulation.stop_time=0.3",
+                 "--set", "vehicle.B0=0.01", "--out", str(out), "--quiet"])
+    assert code == 0
+    result = read_csv(out / "results.csv")
+    assert list(result.dtype.names) == ["time"] + column_names()
+    assert len(result) == 301 and result["time"][-1] == pytest.approx(0.3)
+    assert np.abs(result["vehicle.r[1]"]).max() == pytest.approx(0.01, rel=1e-3)
+    sidecar = json.loads((out / "results.json").read_text())
+    assert sidecar["master"] == "monolithic"
+    assert sidecar["units"]["vehicle.F[1]"] == "N" and sidecar["units"]["pavement.w[1]"] == "m"
+    assert sidecar["scenario"]["vehicle"]["B0"] == 0.01
+    assert (out / "time_histories.png").stat().st_size > 10_000
+    assert "vehicle.a_b" in (out / "summary.txt").read_text()
+
+
+@pytest.mark.parametrize("override, key, value", [
+    ("vehicle.nope=1", "vehicle.nope", "1"),
+    ("vehicle.m_b=-5", "vehicle.m_b", "-5"),
+    ("pavement.NM=ten", "pavement.NM", "'ten'"),
+    ("simulation.master=fast", "simulation.master", "'fast'"),
+    ("vehicle.dt=0.01", "vehicle.dt", "0.01"),
+])
+def test_bad_input_names_key_and_value_and_exits_nonzero(override, key, value, tmp_path, capsys):
+    code = main(["run", "--set", override, "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert key in err and value in err
+    assert not (tmp_path / "results.csv").exists()
+
+
+def test_console_script_is_installed():
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "modes", "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "dt_max" in json.loads(proc.stdout)
