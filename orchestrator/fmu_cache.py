@@ -1,0 +1,53 @@
+"""Build the FMUs once per source version and reuse them.
+
+The FMUs are built into ``$VRCOSIM_FMU_CACHE`` (default ``~/.cache/vrcosim/fmus``) in a
+folder named after a hash of the model sources and the pythonfmu version, so a changed
+model is rebuilt and an unchanged one is not.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+__all__ = ["source_hash", "fmu_paths", "cache_root"]
+
+NAMES = ("Vehicle", "Pavement")
+
+
+def cache_root() -> Path:
+    """Return the cache folder for built FMUs."""
+    env = os.environ.get("VRCOSIM_FMU_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "vrcosim" / "fmus"
+
+
+def source_hash() -> str:
+    """Return a short hash of the ``fmus`` package sources and the pythonfmu version."""
+    import fmus
+    import pythonfmu
+
+    root = Path(fmus.__file__).resolve().parent
+    digest = hashlib.sha256(pythonfmu.__version__.encode())
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def fmu_paths() -> dict[str, Path]:
+    """Return ``{"Vehicle": path, "Pavement": path}``, building the FMUs if needed."""
+    folder = cache_root() / source_hash()
+    paths = {name: folder / f"{name}.fmu" for name in NAMES}
+    if not all(p.is_file() for p in paths.values()):
+        from fmus.build import build_fmus
+
+        tmp = folder.with_name(folder.name + f".tmp{os.getpid()}")
+        built = build_fmus(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in NAMES:
+            os.replace(built[name], paths[name])
+        try:
+            tmp.rmdir()
+        except OSError:
+            pass
+    return paths

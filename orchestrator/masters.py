@@ -1,0 +1,421 @@
+"""Co-simulation masters driving Vehicle.fmu and Pavement.fmu through fmpy.
+
+Four algorithms over the same :class:`FMUUnit` wrapper (fmpy's ``FMU2Slave``):
+
+``jacobi``
+    At every communication point, transfer the connections in the topological order of
+    :func:`orchestrator.coupling.exchange_order` (computed from the modelDescriptions),
+    then step every unit. With communication step = internal step this reproduces the
+    monolithic solution to round-off.
+``jacobi-lagged``
+    Read every output only after the step and set every input at once, as most
+    fixed-step masters (libcosim) do; the feedthrough lags by one step.
+``gauss-seidel``
+    Step the units one after the other, each with the newest outputs of the others.
+``iterative``
+    Strong coupling: per step, fixed-point iterations on the interface variables with
+    FMU-state rollback (``hold = "trapezoidal"``: the inputs held over the step are the
+    mean of the consistent interface values at both ends of the step, iterated until the
+    end values stop changing), or, with ``hold = "start"``, fixed-point iterations on the
+    interface at the communication point only. Iteration counts are reported.
+
+Every master writes rows in the column order of :func:`orchestrator.results.column_names`
+and, if a unit fails (fmi2Discard from a tire off the plate, fmi2Error, fmi2Fatal) or the
+user interrupts, stops cleanly with everything up to the last good communication point.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from ctypes import byref
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
+                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE, free)
+from fmpy.logging import addLoggerProxy
+
+from fmus import interface
+
+from .coupling import Connection, exchange_order, unit_order
+from .results import Recorder, column_names
+from .runner import register_master
+from .scenario import Scenario
+
+__all__ = ["FMUUnit", "CoSimulation", "UnitFailed", "connections_from_interface", "MASTERS"]
+
+STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+class UnitFailed(RuntimeError):
+    """An FMU call failed; carries the instance, the FMI function, the status and the log."""
+
+    def __init__(self, instance: str, function: str, status: int, t: float, messages: list[str]):
+        self.instance, self.function, self.status, self.t = instance, function, status, t
+        self.messages = messages
+        status_name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        detail = "; ".join(messages[-3:]) if messages else "no message from the FMU"
+        super().__init__(f"{instance}: {function} returned fmi2{status_name} at t = {t:.9g} s: {detail}")
+
+
+def _callbacks(sink: list):
+    def logger(env, instance_name, status, category, message):
+        sink.append((int(status), message.decode(errors="replace")))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    cb._keepalive = logger          # the ctypes callback must outlive the instance
+    return cb
+
+
+class FMUUnit:
+    """One FMU instance under fmpy, with value references resolved once.
+
+    Parameters
+    ----------
+    name : str
+        Instance name (``"vehicle"``, ``"pavement"``).
+    fmu_path : path
+        The ``.fmu`` file.
+    parameters : dict
+        Start values by FMU variable name, set in initialization mode.
+    start_time : float
+        Start of the experiment, s.
+    """
+
+    def __init__(self, name: str, fmu_path, parameters: dict, start_time: float = 0.0):
+        self.name = name
+        self.path = Path(fmu_path)
+        self.md = read_model_description(str(self.path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.log: list[tuple[int, str]] = []
+        self._tmp = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix=f"vrcosim-{name}-"))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._tmp,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self._cb = _callbacks(self.log)
+        self.time = start_time
+        self._alive = False
+        self._call("fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=self._cb, loggingOn=True))
+        self._alive = True
+        self._call("fmi2SetupExperiment", lambda: self.fmu.setupExperiment(startTime=start_time))
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self.set_parameters(parameters)
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    @property
+    def guid(self) -> str:
+        return self.md.guid
+
+    def messages(self) -> list[str]:
+        """Return the FMU's log messages so far."""
+        return [m for _, m in self.log]
+
+    def _call(self, function: str, fn: Callable):
+        try:
+            return fn()
+        except FMICallException as err:
+            raise UnitFailed(self.name, function, int(err.status), self.time,
+                             self.messages()) from None
+        except Exception as err:  # instantiate failing, ctypes errors
+            raise UnitFailed(self.name, function, 4, self.time,
+                             self.messages() + [str(err)]) from None
+
+    def set_parameters(self, values: dict) -> None:
+        """Set start values by name, grouped by FMI type."""
+        groups: dict[str, tuple[list, list]] = {}
+        for name, value in values.items():
+            if name not in self.vr:
+                raise KeyError(f"{self.name} has no variable {name!r}")
+            refs, vals = groups.setdefault(self.types[name], ([], []))
+            refs.append(self.vr[name])
+            vals.append(value)
+        setters = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+                   "Boolean": self.fmu.setBoolean,
+                   "String": lambda r, v: self.fmu.setString(r, [str(x).encode() for x in v])}
+        for kind, (refs, vals) in groups.items():
+            if kind == "Integer":
+                vals = [int(v) for v in vals]
+            elif kind == "Boolean":
+                vals = [bool(v) for v in vals]
+            elif kind == "Real":
+                vals = [float(v) for v in vals]
+            self._call(f"fmi2Set{kind}", lambda: setters[kind](refs, vals))
+
+    def refs(self, names: Sequence[str]) -> list[int]:
+        """Return the value references of ``names``."""
+        return [self.vr[n] for n in names]
+
+    def get(self, refs: list[int]) -> list[float]:
+        return self._call("fmi2GetReal", lambda: self.fmu.getReal(refs))
+
+    def set(self, refs: list[int], values: Sequence[float]) -> None:
+        self._call("fmi2SetReal", lambda: self.fmu.setReal(refs, list(values)))
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        self._call("fmi2DoStep", lambda: self.fmu.doStep(currentCommunicationPoint=t,
+                                                        communicationStepSize=h))
+
+    def get_state(self):
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
+
+    def set_state(self, state) -> None:
+        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+
+    def free_state(self, state) -> None:
+        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+
+    def close(self) -> None:
+        """Terminate and free the instance (errors ignored) and remove the extracted files."""
+        if self._alive:
+            for fn in (self.fmu.terminate, self.fmu.freeInstance):
+                try:
+                    fn()
+                except Exception:
+                    pass
+            self._alive = False
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+
+def connections_from_interface() -> list[Connection]:
+    """Return the coupling of INTERFACE.md as :class:`Connection` records."""
+    return [Connection(src[0], src[1], dst[0], dst[1]) for src, dst in interface.CONNECTIONS]
+
+
+class _Transfer:
+    """A batch of connections from one source instance to one destination instance."""
+
+    def __init__(self, src: FMUUnit, dst: FMUUnit, pairs: list[Connection]):
+        self.src, self.dst = src, dst
+        self.src_refs = src.refs([c.src_variable for c in pairs])
+        self.dst_refs = dst.refs([c.dst_variable for c in pairs])
+
+    def read(self) -> list[float]:
+        return self.src.get(self.src_refs)
+
+    def write(self, values) -> None:
+        self.dst.set(self.dst_refs, values)
+
+    def run(self) -> list[float]:
+        values = self.read()
+        self.write(values)
+        return values
+
+
+def _batches(units: dict[str, FMUUnit], connections: Sequence[Connection]) -> list[_Transfer]:
+    groups: dict[tuple[str, str], list[Connection]] = {}
+    for c in connections:
+        groups.setdefault((c.src_instance, c.dst_instance), []).append(c)
+    return [_Transfer(units[s], units[d], pairs) for (s, d), pairs in groups.items()]
+
+
+class CoSimulation:
+    """A set of FMU units, their connections and the recording of their outputs.
+
+    Parameters
+    ----------
+    units : dict of name -> FMUUnit
+    connections : list of Connection
+    columns : list of str
+        Result columns ``instance.variable`` (after ``time``).
+    """
+
+    def __init__(self, units: dict[str, FMUUnit], connections: Sequence[Connection],
+                 columns: Sequence[str]):
+        self.units = units
+        self.connections = list(connections)
+        self.levels = exchange_order({n: u.md for n, u in units.items()}, self.connections)
+        self.ordered = [_batches(units, level) for level in self.levels]
+        self.all_at_once = _batches(units, self.connections)
+        self.columns = list(columns)
+        self._record_plan = []
+        positions = {}
+        for j, col in enumerate(self.columns):
+            inst, var = col.split(".", 1)
+            positions.setdefault(inst, ([], []))
+            positions[inst][0].append(j)
+            positions[inst][1].append(units[inst].vr[var])
+        self._record_plan = [(units[inst], idx, refs) for inst, (idx, refs) in positions.items()]
+        self._row = np.empty(len(self.columns))
+
+    def exchange_ordered(self) -> None:
+        """Transfer every connection in dependency order (one level after the other)."""
+        for level in self.ordered:
+            for transfer in level:
+                transfer.run()
+
+    def exchange_lagged(self) -> None:
+        """Read every connected output first, then set every input (no ordering)."""
+        values = [t.read() for t in self.all_at_once]
+        for t, v in zip(self.all_at_once, values):
+            t.write(v)
+
+    def interface_values(self) -> np.ndarray:
+        """Return the current values of every connected output, in connection order."""
+        return np.concatenate([np.asarray(t.read(), dtype=float) for t in self.all_at_once])
+
+    def set_interface(self, values: np.ndarray) -> None:
+        """Set every connected input from a vector in :meth:`interface_values` order."""
+        k = 0
+        for t in self.all_at_once:
+            n = len(t.dst_refs)
+            t.write(values[k:k + n].tolist())
+            k += n
+
+    def row(self) -> np.ndarray:
+        """Return every recorded output, in column order."""
+        for unit, idx, refs in self._record_plan:
+            self._row[idx] = unit.get(refs)
+        return self._row
+
+    def step_all(self, t: float, h: float) -> None:
+        for unit in self.units.values():
+            unit.do_step(t, h)
+
+    def close(self) -> None:
+        for unit in self.units.values():
+            unit.close()
+
+
+def _fixed_point(cosim: CoSimulation, tolerance: float, max_iterations: int) -> int:
+    """Jacobi sweeps on the interface until the relative change is below ``tolerance``."""
+    previous = cosim.interface_values()
+    for k in range(1, max_iterations + 1):
+        cosim.set_interface(previous)
+        current = cosim.interface_values()
+        scale = np.maximum(np.abs(current), 1e-300)
+        if np.all(np.abs(current - previous) <= tolerance * np.maximum(scale, np.abs(current).max() * 1e-12)):
+            return k
+        previous = current
+    return max_iterations + 1
+
+
+def run_master(master: str, scenario: Scenario, fmu_paths: dict[str, Path],
+               progress: Optional[Callable[[int, int], None]] = None) -> Recorder:
+    """Run ``scenario`` with one of the FMU masters and return the recorder."""
+    sim = scenario.simulation
+    h = sim.communication_step
+    n_steps = int(round(sim.stop_time / h))
+    recorder = Recorder(column_names(), capacity=n_steps // sim.output_interval + 1)
+    units: dict[str, FMUUnit] = {}
+    iterations: list[int] = []
+    start = time.perf_counter()
+    n = 0
+    try:
+        units["vehicle"] = FMUUnit("vehicle", fmu_paths["Vehicle"], scenario.fmu_parameters("vehicle"))
+        units["pavement"] = FMUUnit("pavement", fmu_paths["Pavement"], scenario.fmu_parameters("pavement"))
+        cosim = CoSimulation(units, connections_from_interface(), column_names())
+        recorder.info.update(
+            master=master, communication_step=h,
+            exchange_order=[[str(c) for c in level] for level in cosim.levels],
+            fmus={name: {"path": str(u.path), "guid": u.guid,
+                         "generation_tool": u.md.generationTool,
+                         "version": getattr(u.md, "version", None)} for name, u in units.items()})
+        step = _STEPPERS[master]
+        cosim.exchange_ordered()     # consistent initial interface (initialization)
+        for n in range(n_steps + 1):
+            t = n * h
+            if master == "jacobi":
+                cosim.exchange_ordered()
+            if n % sim.output_interval == 0:
+                recorder.record_row(t, cosim.row())
+            if n == n_steps:
+                break
+            count = step(cosim, t, h, sim)
+            if count is not None:
+                iterations.append(count)
+            if progress is not None:
+                progress(n + 1, n_steps)
+    except UnitFailed as err:
+        recorder.stopped = str(err)
+        recorder.info["failure"] = {"instance": err.instance, "function": err.function,
+                                    "status": STATUS_NAMES[err.status] if err.status < 6 else err.status,
+                                    "time": err.t, "messages": err.messages}
+    except KeyboardInterrupt:
+        recorder.stopped = f"interrupted by the user at t = {n * h:.9g} s"
+    finally:
+        for unit in units.values():
+            unit.close()
+    recorder.info["wall_time_loop_s"] = time.perf_counter() - start
+    if iterations:
+        it = np.array(iterations)
+        recorder.info["iterations"] = {"mean": float(it.mean()), "max": int(it.max()),
+                                       "not_converged": int((it > sim.max_iterations).sum())}
+    return recorder
+
+
+def _step_jacobi(cosim: CoSimulation, t: float, h: float, sim) -> None:
+    cosim.step_all(t, h)
+
+
+def _step_lagged(cosim: CoSimulation, t: float, h: float, sim) -> None:
+    cosim.step_all(t, h)
+    cosim.exchange_lagged()
+
+
+def _step_gauss_seidel(cosim: CoSimulation, t: float, h: float, sim) -> None:
+    order = unit_order(cosim.levels, list(cosim.units))
+    for name in order:
+        for transfer in cosim.all_at_once:
+            if transfer.dst is cosim.units[name]:
+                transfer.run()
+        cosim.units[name].do_step(t, h)
+    # outputs at the new point come from the newest inputs: refresh before recording
+    cosim.exchange_ordered()
+
+
+def _step_iterative(cosim: CoSimulation, t: float, h: float, sim) -> int:
+    hold = getattr(sim, "hold", "trapezoidal")
+    start_count = _fixed_point(cosim, sim.tolerance, sim.max_iterations)
+    if hold == "start":
+        cosim.step_all(t, h)
+        return start_count
+    u_start = cosim.interface_values()
+    states = {name: unit.get_state() for name, unit in cosim.units.items()}
+    u_end = u_start.copy()
+    count = 0
+    try:
+        for count in range(1, sim.max_iterations + 1):
+            cosim.set_interface(0.5 * (u_start + u_end))
+            cosim.step_all(t, h)
+            _fixed_point(cosim, sim.tolerance, sim.max_iterations)
+            new_end = cosim.interface_values()
+            scale = np.abs(new_end).max() + 1e-300
+            converged = np.abs(new_end - u_end).max() <= sim.tolerance * scale
+            u_end = new_end
+            if converged:
+                break
+            for name, unit in cosim.units.items():
+                unit.set_state(states[name])
+        else:
+            count = sim.max_iterations + 1
+    finally:
+        for name, unit in cosim.units.items():
+            unit.free_state(states[name])
+    return count
+
+
+_STEPPERS = {"jacobi": _step_jacobi, "jacobi-lagged": _step_lagged,
+             "gauss-seidel": _step_gauss_seidel, "iterative": _step_iterative}
+MASTERS = tuple(_STEPPERS)
+
+
+def _register(name: str) -> None:
+    @register_master(name)
+    def run(scenario: Scenario, progress=None) -> Recorder:
+        from .fmu_cache import fmu_paths
+        return run_master(name, scenario, fmu_paths(), progress)
+
+
+for _name in MASTERS:
+    _register(_name)
