@@ -141,7 +141,7 @@ class FMUUnit:
             vals.append(value)
         setters = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
                    "Boolean": self.fmu.setBoolean,
-                   "String": lambda r, v: self.fmu.setString(r, [str(x).encode() for x in v])}
+                   "String": lambda r, v: self.fmu.setString(r, [str(x) for x in v])}
         for kind, (refs, vals) in groups.items():
             if kind == "Integer":
                 vals = [int(v) for v in vals]
@@ -308,7 +308,8 @@ def run_master(master: str, scenario: Scenario, fmu_paths: dict[str, Path],
     n_steps = int(round(sim.stop_time / h))
     recorder = Recorder(column_names(), capacity=n_steps // sim.output_interval + 1)
     units: dict[str, FMUUnit] = {}
-    iterations: list[int] = []
+    iterations: list[int] = []   # fixed-point sweeps at each communication point
+    trials: list[int] = []       # trial steps with rollback (iterative, hold = trapezoidal)
     start = time.perf_counter()
     n = 0
     try:
@@ -325,15 +326,16 @@ def run_master(master: str, scenario: Scenario, fmu_paths: dict[str, Path],
         cosim.exchange_ordered()     # consistent initial interface (initialization)
         for n in range(n_steps + 1):
             t = n * h
-            if master == "jacobi":
-                cosim.exchange_ordered()
+            count = _PREPARE[master](cosim, sim)
+            if count is not None:
+                iterations.append(count)
             if n % sim.output_interval == 0:
                 recorder.record_row(t, cosim.row())
             if n == n_steps:
                 break
             count = step(cosim, t, h, sim)
             if count is not None:
-                iterations.append(count)
+                trials.append(count)
             if progress is not None:
                 progress(n + 1, n_steps)
     except UnitFailed as err:
@@ -351,7 +353,23 @@ def run_master(master: str, scenario: Scenario, fmu_paths: dict[str, Path],
         it = np.array(iterations)
         recorder.info["iterations"] = {"mean": float(it.mean()), "max": int(it.max()),
                                        "not_converged": int((it > sim.max_iterations).sum())}
+    if trials and max(trials) > 0:
+        tr = np.array(trials)
+        recorder.info["trial_steps"] = {"mean": float(tr.mean()), "max": int(tr.max()),
+                                        "not_converged": int((tr > sim.max_iterations).sum())}
     return recorder
+
+
+def _prepare_nothing(cosim: CoSimulation, sim) -> None:
+    return None
+
+
+def _prepare_ordered(cosim: CoSimulation, sim) -> None:
+    cosim.exchange_ordered()
+
+
+def _prepare_fixed_point(cosim: CoSimulation, sim) -> int:
+    return _fixed_point(cosim, sim.tolerance, sim.max_iterations)
 
 
 def _step_jacobi(cosim: CoSimulation, t: float, h: float, sim) -> None:
@@ -375,11 +393,10 @@ def _step_gauss_seidel(cosim: CoSimulation, t: float, h: float, sim) -> None:
 
 
 def _step_iterative(cosim: CoSimulation, t: float, h: float, sim) -> int:
-    hold = getattr(sim, "hold", "trapezoidal")
-    start_count = _fixed_point(cosim, sim.tolerance, sim.max_iterations)
-    if hold == "start":
+    """One strong-coupling step; returns the number of trial steps (0 for ``hold = start``)."""
+    if sim.hold == "start":
         cosim.step_all(t, h)
-        return start_count
+        return 0
     u_start = cosim.interface_values()
     states = {name: unit.get_state() for name, unit in cosim.units.items()}
     u_end = u_start.copy()
@@ -405,6 +422,8 @@ def _step_iterative(cosim: CoSimulation, t: float, h: float, sim) -> int:
     return count
 
 
+_PREPARE = {"jacobi": _prepare_ordered, "jacobi-lagged": _prepare_nothing,
+            "gauss-seidel": _prepare_nothing, "iterative": _prepare_fixed_point}
 _STEPPERS = {"jacobi": _step_jacobi, "jacobi-lagged": _step_lagged,
              "gauss-seidel": _step_gauss_seidel, "iterative": _step_iterative}
 MASTERS = tuple(_STEPPERS)

@@ -59,6 +59,10 @@ class Simulation:
         Interface residual tolerance of the ``iterative`` master (relative).
     max_iterations : int
         Iteration cap of the ``iterative`` master.
+    hold : {"start", "trapezoidal"}
+        What the ``iterative`` master holds over a step: the consistent interface values
+        at the start (solved by fixed-point iteration), or the mean of those at both ends
+        of the step (iterated with FMU-state rollback).
     """
 
     stop_time: float = 20.0
@@ -67,6 +71,7 @@ class Simulation:
     output_interval: int = 1
     tolerance: float = 1e-10
     max_iterations: int = 20
+    hold: str = "start"
 
 
 @dataclass(frozen=True)
@@ -204,6 +209,8 @@ def _check_simulation(sim: Simulation, vp: VehicleParams, pp: PavementParams,
         problems.append(Problem("simulation.output_interval", sim.output_interval, "must be >= 1"))
     if sim.max_iterations < 1:
         problems.append(Problem("simulation.max_iterations", sim.max_iterations, "must be >= 1"))
+    if sim.hold not in ("trapezoidal", "start"):
+        problems.append(Problem("simulation.hold", sim.hold, "must be 'trapezoidal' or 'start'"))
     if not sim.tolerance > 0:
         problems.append(Problem("simulation.tolerance", sim.tolerance, "must be positive"))
     h = sim.communication_step
