@@ -67,7 +67,7 @@ class Simulation:
 
     stop_time: float = 20.0
     communication_step: float = 1e-3
-    master: str = "monolithic"
+    master: str = "jacobi"
     output_interval: int = 1
     tolerance: float = 1e-10
     max_iterations: int = 20
