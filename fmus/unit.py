@@ -9,11 +9,51 @@ It never imports pythonfmu or fmpy.
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["Unit", "StepSizeError", "NonFiniteInputError", "OffPlateError"]
+__all__ = ["Unit", "StepSizeError", "NonFiniteInputError", "OffPlateError", "LazyOutputs"]
+
+
+class LazyOutputs(Mapping):
+    """Read-only mapping of output name -> value that computes a group only when read.
+
+    Parameters
+    ----------
+    groups : dict
+        Output name -> name of the group that computes it.
+    compute : callable
+        ``compute(group) -> dict`` of the outputs of that group.
+
+    Notes
+    -----
+    A master that reads the contact positions before it sets the deflections (the
+    dependency order) must not pay for the tire forces twice; grouping makes each read
+    cost only what it depends on. The mapping is a snapshot of one state and one set of
+    inputs: take a new one after either changes.
+    """
+
+    def __init__(self, groups: dict[str, str], compute: Callable[[str], dict]):
+        self._groups = groups
+        self._compute = compute
+        self._values: dict[str, Any] = {}
+        self._done: set[str] = set()
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._values:
+            group = self._groups[name]          # KeyError for an unknown output
+            if group not in self._done:
+                self._values.update(self._compute(group))
+                self._done.add(group)
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._groups)
+
+    def __len__(self) -> int:
+        return len(self._groups)
 
 
 class StepSizeError(ValueError):

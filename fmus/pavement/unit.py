@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 
 from ..integrators import RK4, QuickDirect, SecondOrderState
-from ..unit import OffPlateError, Unit
+from ..unit import LazyOutputs, OffPlateError, Unit
 from .model import PavementModel, PavementParams
 
 __all__ = ["PavementUnit"]
@@ -26,6 +26,8 @@ class PavementUnit(Unit):
     """
 
     INPUTS = {"F": N_LOADS, "x": N_LOADS, "y": N_LOADS, "vx": N_LOADS}
+    #: output -> group computed together
+    OUTPUT_GROUPS = {"w": "contact", "wdot": "contact", "w_probe": "probe", "wdot_probe": "probe"}
 
     def __init__(self, params: PavementParams, t0: float = 0.0):
         self.model = PavementModel(params)
@@ -58,12 +60,20 @@ class PavementUnit(Unit):
             self._shapes_key = key
         return self._shapes
 
-    def outputs(self) -> dict[str, Any]:
-        """Return every output at the current time from the state and the latest inputs."""
+    def _output_group(self, group: str) -> dict[str, Any]:
         U, U_dot = self.state.q, self.state.v
-        w, w_dot = self.model.deflection(U, U_dot, self.shapes(), self.inputs["vx"])
+        if group == "contact":
+            w, w_dot = self.model.deflection(U, U_dot, self.shapes(), self.inputs["vx"])
+            return {"w": w, "wdot": w_dot}
         wp, wp_dot = self.model.deflection(U, U_dot, self.probe, np.zeros(1))
-        return {"w": w, "wdot": w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]}
+        return {"w_probe": wp[0], "wdot_probe": wp_dot[0]}
+
+    def outputs(self) -> LazyOutputs:
+        """Return every output at the current time from the state and the latest inputs.
+
+        A lazy mapping: each group of outputs is computed when first read.
+        """
+        return LazyOutputs(self.OUTPUT_GROUPS, self._output_group)
 
     def check_before_step(self) -> None:
         """Refuse to step with a load point off the plate."""

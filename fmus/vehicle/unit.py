@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 
 from ..integrators import QuickDirect, SecondOrderState
-from ..unit import Unit
+from ..unit import LazyOutputs, Unit
 from . import model
 from .model import VehicleParams
 
@@ -25,6 +25,10 @@ class VehicleUnit(Unit):
     """
 
     INPUTS = {"w": model.N_WHEELS, "wdot": model.N_WHEELS}
+    #: output -> group computed together (kinematics: time only; state; forces: + inputs)
+    OUTPUT_GROUPS = {"F": "forces", "x": "kinematics", "y": "kinematics", "vx": "kinematics",
+                     "z_b": "state", "theta": "state", "phi": "state", "z_t": "state",
+                     "a_b": "forces", "r": "kinematics"}
 
     def __init__(self, params: VehicleParams, t0: float = 0.0):
         self.params = params.validated()
@@ -33,19 +37,42 @@ class VehicleUnit(Unit):
         self.zhai = QuickDirect(self.p.dt)
         zeros = np.zeros(model.N_DOF)
         self.state = QuickDirect.initial_state(zeros, zeros)
+        self._contact_key, self._contact = None, None
+        self._force_key, self._forces = None, None
+
+    def _contact_points(self):
+        if self._contact_key != self.n:
+            self._contact = model.contact_points(self.p, self.time)
+            self._contact_key = self.n
+        return self._contact
 
     def _accelerations(self):
-        return model.accelerations(self.p, self.time, self.state.q, self.state.v,
-                                   self.inputs["w"], self.inputs["wdot"])
+        """Accelerations and tire forces at the current step and inputs (cached)."""
+        key = (self.n, self.inputs["w"].tobytes(), self.inputs["wdot"].tobytes())
+        if key != self._force_key:
+            self._forces = model.accelerations(self.p, self.time, self.state.q, self.state.v,
+                                               self.inputs["w"], self.inputs["wdot"],
+                                               self._contact_points())
+            self._force_key = key
+        return self._forces
 
-    def outputs(self) -> dict[str, Any]:
-        """Return every output at the current time from the state and the latest inputs."""
-        t, q = self.time, self.state.q
-        x, y, vx = model.contact_points(self.p, t)
-        r, _ = model.roughness(self.p, x)
+    def _output_group(self, group: str) -> dict[str, Any]:
+        if group == "kinematics":
+            x, y, vx = self._contact_points()
+            return {"x": x, "y": y, "vx": vx, "r": model.roughness(self.p, x)[0]}
+        if group == "state":
+            q = self.state.q
+            return {"z_b": q[0], "theta": q[1], "phi": q[2], "z_t": q[3:]}
         a, tires = self._accelerations()
-        return {"F": tires.on_pavement, "x": x, "y": y, "vx": vx, "z_b": q[0], "theta": q[1],
-                "phi": q[2], "z_t": q[3:], "a_b": a[0], "r": r}
+        return {"F": tires.on_pavement, "a_b": a[0]}
+
+    def outputs(self) -> LazyOutputs:
+        """Return every output at the current time from the state and the latest inputs.
+
+        A lazy mapping: each group of outputs is computed when first read (see
+        :class:`~fmus.unit.LazyOutputs`).
+        """
+        return LazyOutputs(self.OUTPUT_GROUPS, self._output_group)
 
     def _step_once(self) -> None:
         a, _ = self._accelerations()
@@ -65,3 +92,4 @@ class VehicleUnit(Unit):
                                       np.array(state["v"], dtype=float, copy=True),
                                       np.array(state["a_prev"], dtype=float, copy=True),
                                       int(state["steps"]))
+        self._contact_key = self._force_key = None

@@ -1,0 +1,120 @@
+"""Coupling-error study: every master at h = k * dt against the monolithic solution.
+
+    python -m orchestrator.coupling_study [--stop-time 20] [--out docs]
+
+Runs the default scenario with the communication step ``h = k * dt``, ``k = 1, 2, 4, 8,
+16``, for each master, and compares with the monolithic solver at ``dt`` on the common
+communication points. The error of a run is the largest, over the signals below, of
+``max_t |x - x_ref| / max_t |x_ref|``. Writes ``coupling_error.csv``,
+``coupling_error.png`` (log-log) and ``coupling_error.md`` (the table and the observed
+orders) into ``--out``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .monolithic import run_monolithic
+from .scenario import load_scenario
+
+SIGNALS = ["vehicle.z_b", "vehicle.a_b", "vehicle.F[1]", "vehicle.F[2]", "pavement.w[1]",
+           "pavement.w_probe"]
+CASES = [("jacobi", []), ("jacobi-lagged", []), ("gauss-seidel", []),
+         ("iterative", ["simulation.hold='start'"]), ("iterative", ["simulation.hold='trapezoidal'"])]
+FACTORS = (1, 2, 4, 8, 16)
+
+
+def label(master: str, extra: list[str]) -> str:
+    return master + ("" if not extra else " (" + extra[0].split("=")[1].strip("'") + ")")
+
+
+def run_study(stop_time: float, factors=FACTORS, cases=CASES, fmu_paths=None, progress=print):
+    """Return ``{label: [(k, error, wall_s, info)]}`` and the reference recorder."""
+    from .fmu_cache import fmu_paths as cached
+    from .masters import run_master
+
+    paths = fmu_paths or cached()
+    base = load_scenario(None, [f"simulation.stop_time={stop_time}"])
+    reference = run_monolithic(base.vehicle, base.pavement, stop_time)
+    table = {}
+    for master, extra in cases:
+        rows = []
+        for k in factors:
+            dt = base.vehicle.dt
+            sc = load_scenario(None, [f"simulation.stop_time={stop_time}",
+                                      f"simulation.communication_step={k * dt}"] + extra)
+            run = run_master(master, sc, paths)
+            if run.stopped:
+                raise RuntimeError(f"{master} k={k}: {run.stopped}")
+            err = max(float(np.abs(run[s] - reference[s][::k]).max() / np.abs(reference[s]).max())
+                      for s in SIGNALS)
+            rows.append((k, err, run.info.get("wall_time_loop_s", float("nan")), run.info))
+            progress(f"{label(master, extra):26s} k={k:2d}  error {err:.3e}")
+        table[label(master, extra)] = rows
+    return table, reference
+
+
+def observed_orders(rows) -> list[float]:
+    """Orders between consecutive k (nan where an error is zero)."""
+    out = []
+    for (k0, e0, *_), (k1, e1, *_) in zip(rows, rows[1:]):
+        out.append(math.log(e1 / e0) / math.log(k1 / k0) if e0 > 0 and e1 > 0 else float("nan"))
+    return out
+
+
+def write_outputs(table, out: Path, stop_time: float, dt: float) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["master,k,h_s,error,wall_time_s"]
+    for name, rows in table.items():
+        for k, err, wall, _ in rows:
+            lines.append(f"{name},{k},{k * dt:.6g},{err:.6e},{wall:.3f}")
+    (out / "coupling_error.csv").write_text("\n".join(lines) + "\n")
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for name, rows in table.items():
+        ks = np.array([r[0] for r in rows], dtype=float)
+        errs = np.array([max(r[1], 1e-17) for r in rows])
+        ax.loglog(ks * dt * 1e3, errs, "o-", label=name)
+    h = np.array([FACTORS[0], FACTORS[-1]], dtype=float) * dt * 1e3
+    ref = max(rows[-1][1] for rows in table.values())
+    ax.loglog(h, ref * (h / h[-1]), "k--", lw=0.8, label="slope 1")
+    ax.set_xlabel("communication step h [ms]")
+    ax.set_ylabel("max relative error vs monolithic")
+    ax.set_title(f"Coupling error, default scenario, {stop_time:g} s")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "coupling_error.png", dpi=110)
+    plt.close(fig)
+
+    header = "| master | " + " | ".join(f"h = {k} dt" for k in FACTORS) + " | observed order (k = 2..16) |"
+    sep = "|---" * (len(FACTORS) + 2) + "|"
+    body = []
+    for name, rows in table.items():
+        orders = observed_orders(rows)
+        tail = [o for o in orders[1:] if not math.isnan(o)]
+        order = f"{np.mean(tail):.2f}" if tail else "-"
+        body.append(f"| {name} | " + " | ".join(f"{r[1]:.2e}" for r in rows) + f" | {order} |")
+    (out / "coupling_error.md").write_text("\n".join([header, sep] + body) + "\n")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="coupling-error study of the masters")
+    parser.add_argument("--stop-time", type=float, default=20.0)
+    parser.add_argument("--out", default="docs")
+    args = parser.parse_args(argv)
+    table, _ = run_study(args.stop_time)
+    write_outputs(table, Path(args.out), args.stop_time, 1e-3)
+    print((Path(args.out) / "coupling_error.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
