@@ -52,6 +52,22 @@ class FmiError(RuntimeError):
     """
 
 
+#: Objects whose references pythonfmu's native wrapper drops on a Python exception.
+#: Its ``handle_py_exception`` (PySlaveInstance.cpp, pythonfmu 0.7.0) calls
+#: ``cleanPyObject()``, which ``Py_XDECREF``s the slave instance, its class and its log
+#: queue without forgetting them; the next call on the instance, or freeing it, then
+#: uses freed objects and crashes the host. Every exception that leaves an FMI call of
+#: ours first adds one reference to each here (a small leak per failed call instead of
+#: a crash).
+_RELEASED_BY_PYTHONFMU: list = []
+
+#: FMI entry points of pythonfmu.Fmi2Slave that the native wrapper calls on the instance
+_GUARDED = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode",
+            "do_step", "terminate", "get_real", "get_integer", "get_boolean", "get_string",
+            "set_real", "set_integer", "set_boolean", "set_string", "_get_fmu_state",
+            "_set_fmu_state")
+
+
 def _split(name: str) -> tuple[str, int | None]:
     """``"m_t[2]"`` -> ``("m_t", 1)``; ``"m_b"`` -> ``("m_b", None)``."""
     if name.endswith("]"):
@@ -100,11 +116,29 @@ class UnitAdapter:
         self.code_origin = f"{unit_cls.__module__} {inspect.getfile(unit_cls)}"
         for var in table:
             self._register(var)
+        for name in _GUARDED:
+            setattr(slave, name, self._guard(name, getattr(slave, name)))
         slave.register_variable(String(
             "code_origin", causality=Fmi2Causality.local, variability=Fmi2Variability.discrete,
             initial=Fmi2Initial.calculated,
             description="Module and file of the model code this instance runs (diagnostic)",
             getter=lambda: self.code_origin))
+
+    def _guard(self, name: str, method: Callable) -> Callable:
+        """Wrap an FMI entry point so that an exception leaving it cannot crash the host."""
+        def guarded(*args):
+            try:
+                return method(*args)
+            except FmiError:
+                _RELEASED_BY_PYTHONFMU.append((self.slave, type(self.slave), self.slave.log_queue))
+                raise
+            except Exception as err:
+                self.log(f"{self.owner} FMU: internal error in {name}: "
+                         f"{type(err).__name__}: {err}", Fmi2Status.fatal)
+                _RELEASED_BY_PYTHONFMU.append((self.slave, type(self.slave), self.slave.log_queue))
+                raise
+        guarded.__name__ = name
+        return guarded
 
     # ------------------------------------------------------------ registration
     def _register(self, var) -> None:
