@@ -66,7 +66,7 @@ class Host:
         for kind, (vrs, vals) in by_kind.items():
             {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
              "Boolean": self.fmu.setBoolean,
-             "String": lambda r, v: self.fmu.setString(r, [s.encode() for s in v])}[kind](vrs, vals)
+             "String": self.fmu.setString}[kind](vrs, vals)
 
     def get(self, names):
         return self.fmu.getReal([self.vr[n] for n in names])
@@ -95,3 +95,26 @@ class Host:
         self.fmu.freeInstance()
         if self._own_dir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+def run_isolated(code: str, *args: str, stdin: str = "", cwd=None, extra_path=(), timeout=120):
+    """Run ``code`` in a fresh interpreter in which this project is not importable.
+
+    ``-I -S``: no PYTHONPATH, no current directory, no user site and no ``.pth`` files (so
+    neither an editable install of this project nor the repository is on the path); only
+    the interpreter's site-packages (numpy, fmpy) and ``extra_path`` (first) are added.
+    ``sys.argv[1:]`` of the child are ``args``.
+    """
+    import subprocess
+    import sys
+    import sysconfig
+
+    from pathlib import Path
+
+    paths = [str(p) for p in extra_path] + [str(Path(__file__).resolve().parent),
+                                            sysconfig.get_paths()["purelib"],
+                                            sysconfig.get_paths()["platlib"]]
+    prelude = f"import sys\nsys.path[:0] = {paths[:len(extra_path) + 1]!r}\n" \
+              f"sys.path += {paths[len(extra_path) + 1:]!r}\n"
+    return subprocess.run([sys.executable, "-I", "-S", "-c", prelude + code, *args], input=stdin,
+                          capture_output=True, text=True, cwd=cwd, timeout=timeout)
