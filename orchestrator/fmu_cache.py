@@ -39,8 +39,11 @@ def fmu_paths() -> dict[str, Path]:
     folder = cache_root() / source_hash()
     paths = {name: folder / f"{name}.fmu" for name in NAMES}
     if not all(p.is_file() for p in paths.values()):
+        import sys
+
         from fmus.build import build_fmus
 
+        print(f"vrcosim: building Vehicle.fmu and Pavement.fmu into {folder}", file=sys.stderr)
         tmp = folder.with_name(folder.name + f".tmp{os.getpid()}")
         built = build_fmus(tmp)
         folder.mkdir(parents=True, exist_ok=True)

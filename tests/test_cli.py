@@ -63,3 +63,32 @@ def test_console_script_is_installed():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "dt_max" in json.loads(proc.stdout)
+
+
+def test_scenario_file_with_override_runs_through_the_fmus(tmp_path, capsys, monkeypatch, fmu_paths):
+    import orchestrator.fmu_cache as cache
+    monkeypatch.setattr(cache, "fmu_paths", lambda: fmu_paths)
+    scenario = tmp_path / "short.toml"
+    scenario.write_text('[vehicle]\nv = 15.0\n"m_t[1]" = 200.0\n[pavement]\nNM = 6\nNN = 4\n'
+                        '[simulation]\nstop_time = 0.1\ncommunication_step = 0.002\n')
+    out = tmp_path / "out"
+    code = main(["run", str(scenario), "--set", "vehicle.B0=0.005", "--out", str(out), "--quiet",
+                 "--no-plots"])
+    assert code == 0
+    sidecar = json.loads((out / "results.json").read_text())
+    assert sidecar["master"] == "jacobi" and sidecar["scenario_name"] == "short"
+    assert sidecar["scenario"]["vehicle"]["m_t[1]"] == 200.0
+    assert sidecar["scenario"]["vehicle"]["B0"] == 0.005
+    result = read_csv(out / "results.csv")
+    assert len(result) == 51
+    np.testing.assert_allclose(result["vehicle.vx[1]"], 15.0)
+
+
+def test_every_kind_of_bad_input_in_one_file_is_reported_at_once(tmp_path, capsys):
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text('[vehicle]\nm_b = "heavy"\nwheels = 6\nk_s = [1.0, 2.0]\n[pavement]\nmu1 = 0.7\n'
+                        '[simulation]\nmaster = "fast"\n[road]\nx = 1\n')
+    assert main(["run", str(scenario), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    for key in ("vehicle.m_b", "vehicle.wheels", "vehicle.k_s", "pavement.mu1", "simulation.master", "road"):
+        assert key in err, key
