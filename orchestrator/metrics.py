@@ -1,0 +1,126 @@
+"""Scalar metrics of one run, for parameter sweeps (``vrcosim sweep``).
+
+Every metric is computed from a run's recorder after a transient: only rows with
+``time >= transient`` count, where ``transient`` defaults to
+``min(5 s, 0.25 * stop_time)`` (the same window ``vrcosim run`` uses for its summary).
+If a run stopped before the transient ended, a metric has no samples and is NaN.
+
+===============  =====  ==================================================================
+name             unit   definition (after the transient)
+===============  =====  ==================================================================
+``rms_a_b``      m/s²   RMS of the body vertical acceleration ``vehicle.a_b``
+``max_a_b``      m/s²   peak ``|vehicle.a_b|``
+``rms_z_b``      m      RMS of the body bounce ``vehicle.z_b``
+``max_F``        N      peak tire force ``max_i max_t |vehicle.F[i]|`` over the four wheels
+``max_w``        m      peak pavement deflection under the tires ``max_i max_t |pavement.w[i]|``
+``max_w_probe``  m      peak pavement deflection at the probe ``max_t |pavement.w_probe|``
+``rms_w_probe``  m      RMS of ``pavement.w_probe``
+``dlc``          1      dynamic load coefficient ``std(F[i]) / F_static[i]``, averaged over
+                        the wheels; ``F_static`` from
+                        :func:`fmus.vehicle.model.static_wheel_loads` (the standard
+                        deviation does not depend on whether ``static_load`` adds the static
+                        part to ``F``)
+===============  =====  ==================================================================
+"""
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+
+__all__ = ["METRICS", "METRIC_UNITS", "default_transient", "compute_metrics", "window"]
+
+WHEELS = (1, 2, 3, 4)
+
+
+def default_transient(stop_time: float) -> float:
+    """Return the default transient, ``min(5 s, 0.25 * stop_time)``."""
+    return min(5.0, 0.25 * float(stop_time))
+
+
+def window(recorder, transient: float) -> np.ndarray:
+    """Return the boolean mask of rows with ``time >= transient``."""
+    return recorder["time"] >= transient - 1e-12
+
+
+def _values(recorder, column: str, mask: np.ndarray) -> np.ndarray:
+    return np.asarray(recorder[column])[mask]
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x ** 2))) if x.size else float("nan")
+
+
+def _peak(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else float("nan")
+
+
+def rms_a_b(recorder, scenario, mask) -> float:
+    return _rms(_values(recorder, "vehicle.a_b", mask))
+
+
+def max_a_b(recorder, scenario, mask) -> float:
+    return _peak(_values(recorder, "vehicle.a_b", mask))
+
+
+def rms_z_b(recorder, scenario, mask) -> float:
+    return _rms(_values(recorder, "vehicle.z_b", mask))
+
+
+def max_F(recorder, scenario, mask) -> float:  # noqa: N802 (the metric's name)
+    return max(_peak(_values(recorder, f"vehicle.F[{i}]", mask)) for i in WHEELS) \
+        if mask.any() else float("nan")
+
+
+def max_w(recorder, scenario, mask) -> float:
+    return max(_peak(_values(recorder, f"pavement.w[{i}]", mask)) for i in WHEELS) \
+        if mask.any() else float("nan")
+
+
+def max_w_probe(recorder, scenario, mask) -> float:
+    return _peak(_values(recorder, "pavement.w_probe", mask))
+
+
+def rms_w_probe(recorder, scenario, mask) -> float:
+    return _rms(_values(recorder, "pavement.w_probe", mask))
+
+
+def dlc(recorder, scenario, mask) -> float:
+    from fmus.vehicle.model import static_wheel_loads
+
+    if not mask.any():
+        return float("nan")
+    static = static_wheel_loads(scenario.vehicle)
+    ratios = [float(np.std(_values(recorder, f"vehicle.F[{i}]", mask))) / static[i - 1]
+              for i in WHEELS]
+    return float(np.mean(ratios))
+
+
+#: metric name -> function(recorder, scenario, mask) -> float
+METRICS: dict[str, Callable] = {
+    "rms_a_b": rms_a_b, "max_a_b": max_a_b, "rms_z_b": rms_z_b, "max_F": max_F,
+    "max_w": max_w, "max_w_probe": max_w_probe, "rms_w_probe": rms_w_probe, "dlc": dlc,
+}
+
+METRIC_UNITS = {"rms_a_b": "m/s2", "max_a_b": "m/s2", "rms_z_b": "m", "max_F": "N",
+                "max_w": "m", "max_w_probe": "m", "rms_w_probe": "m", "dlc": "1"}
+
+
+def compute_metrics(recorder, scenario, names, transient: Optional[float] = None) -> dict[str, float]:
+    """Return ``{name: value}`` of the named metrics of one run.
+
+    Parameters
+    ----------
+    recorder : orchestrator.results.Recorder
+        The run's results.
+    scenario : orchestrator.scenario.Scenario
+        The run's scenario (for static wheel loads and the default transient).
+    names : iterable of str
+        Metric names, keys of :data:`METRICS`.
+    transient : float, optional
+        Start of the evaluation window, s (default :func:`default_transient`).
+    """
+    if transient is None:
+        transient = default_transient(scenario.simulation.stop_time)
+    mask = window(recorder, transient) if len(recorder) else np.zeros(0, bool)
+    return {name: METRICS[name](recorder, scenario, mask) for name in names}
