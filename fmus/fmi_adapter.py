@@ -114,8 +114,13 @@ class UnitAdapter:
         self.stale = False                   # parameters changed since self.unit was built
         self._out: dict[str, Any] | None = None
         self.code_origin = f"{unit_cls.__module__} {inspect.getfile(unit_cls)}"
+        #: value reference -> (unit key, index) of every Real output and input (fast paths)
+        self._real_outputs: dict[int, tuple[str, int | None]] = {}
+        self._real_inputs: dict[int, tuple[str, int | None]] = {}
         for var in table:
             self._register(var)
+        self._slow_get_real, self._slow_set_real = slave.get_real, slave.set_real
+        slave.get_real, slave.set_real = self.get_real, self.set_real
         for name in _GUARDED:
             setattr(slave, name, self._guard(name, getattr(slave, name)))
         slave.register_variable(String(
@@ -162,6 +167,37 @@ class UnitAdapter:
         else:  # pragma: no cover - the tables hold only these three
             raise ValueError(f"unsupported causality {var.causality!r} of {var.name}")
         self.slave.register_variable(sv, nested=False)
+        if var.kind == "Real" and var.causality == "output":
+            self._real_outputs[sv.value_reference] = (base, index)
+        elif var.kind == "Real" and var.causality == "input":
+            self._real_inputs[sv.value_reference] = (base, index)
+
+    # ---------------------------------------------------------- fast paths
+    def get_real(self, vrs) -> list[float]:
+        """fmi2GetReal: outputs from one :meth:`outputs` snapshot; others as pythonfmu does."""
+        table = self._real_outputs
+        try:
+            keys = [table[vr] for vr in vrs]
+        except KeyError:
+            return self._slow_get_real(vrs)
+        out = self.outputs()
+        return [float(out[base]) if index is None else float(out[base][index])
+                for base, index in keys]
+
+    def set_real(self, vrs, values) -> None:
+        """fmi2SetReal: inputs straight into the unit; parameters as pythonfmu does."""
+        table = self._real_inputs
+        try:
+            keys = [table[vr] for vr in vrs]
+        except KeyError:
+            return self._slow_set_real(vrs, values)
+        inputs = self.unit.inputs
+        if not self.initialized:
+            for key, value in zip(keys, values):
+                self.pending[key] = value
+        for (base, index), value in zip(keys, values):
+            inputs[base][index] = value
+        self._out = None
 
     def _param_getter(self, field: str, index: int | None) -> Callable[[], Any]:
         if index is None:

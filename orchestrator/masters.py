@@ -28,7 +28,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 import time
-from ctypes import byref
+from ctypes import byref, c_double, c_int, c_uint
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -151,6 +151,10 @@ class FMUUnit:
                 vals = [float(v) for v in vals]
             self._call(f"fmi2Set{kind}", lambda: setters[kind](refs, vals))
 
+    def port(self, names: Sequence[str]) -> "RealPort":
+        """Return a preallocated reader/writer of the Real variables ``names``."""
+        return RealPort(self, self.refs(names))
+
     def refs(self, names: Sequence[str]) -> list[int]:
         """Return the value references of ``names``."""
         return [self.vr[n] for n in names]
@@ -163,8 +167,13 @@ class FMUUnit:
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
-        self._call("fmi2DoStep", lambda: self.fmu.doStep(currentCommunicationPoint=t,
-                                                        communicationStepSize=h))
+        status = self._raw_do_step(self.fmu.component, c_double(t), c_double(h), 1)
+        if status > 1:
+            raise UnitFailed(self.name, "fmi2DoStep", int(status), t, self.messages())
+
+    @property
+    def _raw_do_step(self):
+        return self.fmu._functions["fmi2DoStep"]
 
     def get_state(self):
         return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
@@ -187,6 +196,40 @@ class FMUUnit:
         shutil.rmtree(self._tmp, ignore_errors=True)
 
 
+class RealPort:
+    """Preallocated ``fmi2GetReal``/``fmi2SetReal`` of a fixed list of variables.
+
+    Calls the FMU's functions as fmpy loaded them (``FMU2Slave._functions``), with the
+    value-reference and value arrays allocated once, and checks the status as fmpy does;
+    this removes fmpy's per-call array construction from the master's inner loop.
+    """
+
+    def __init__(self, unit: FMUUnit, refs: Sequence[int]):
+        self.unit = unit
+        self.n = len(refs)
+        self.refs = (c_uint * self.n)(*refs)
+        self.values = (c_double * self.n)()
+        self._get = unit.fmu._functions["fmi2GetReal"]
+        self._set = unit.fmu._functions["fmi2SetReal"]
+
+    def _check(self, status: int, function: str) -> None:
+        if status > 1:
+            raise UnitFailed(self.unit.name, function, int(status), self.unit.time,
+                             self.unit.messages())
+
+    def read(self):
+        """Read the variables into :attr:`values` (a ctypes array) and return it."""
+        self._check(self._get(self.unit.fmu.component, self.refs, self.n, self.values), "fmi2GetReal")
+        return self.values
+
+    def write(self, values) -> None:
+        """Write a ctypes array of the same length (or any sequence of floats)."""
+        if not isinstance(values, c_double * self.n):
+            self.values[:] = list(values)
+            values = self.values
+        self._check(self._set(self.unit.fmu.component, self.refs, self.n, values), "fmi2SetReal")
+
+
 def connections_from_interface() -> list[Connection]:
     """Return the coupling of INTERFACE.md as :class:`Connection` records."""
     return [Connection(src[0], src[1], dst[0], dst[1]) for src, dst in interface.CONNECTIONS]
@@ -197,19 +240,28 @@ class _Transfer:
 
     def __init__(self, src: FMUUnit, dst: FMUUnit, pairs: list[Connection]):
         self.src, self.dst = src, dst
-        self.src_refs = src.refs([c.src_variable for c in pairs])
+        self.src_names = [c.src_variable for c in pairs]
         self.dst_refs = dst.refs([c.dst_variable for c in pairs])
+        self.source = src.port(self.src_names)
+        self.target = dst.port([c.dst_variable for c in pairs])
+        self.row_source: list[int] = []
+        self.row_index = None
 
     def read(self) -> list[float]:
-        return self.src.get(self.src_refs)
+        return list(self.source.read())
 
     def write(self, values) -> None:
-        self.dst.set(self.dst_refs, values)
+        self.target.write(values)
 
-    def run(self) -> list[float]:
-        values = self.read()
-        self.write(values)
-        return values
+    def run(self) -> None:
+        self.target.write(self.source.read())
+
+    def run_into(self, row: np.ndarray) -> None:
+        """Transfer, and copy the values into the result row where they are recorded."""
+        values = self.source.read()
+        self.target.write(values)
+        if self.row_index is not None:
+            row[self.row_index] = np.frombuffer(values)[self.row_source]
 
 
 def _batches(units: dict[str, FMUUnit], connections: Sequence[Connection]) -> list[_Transfer]:
@@ -245,14 +297,37 @@ class CoSimulation:
             positions.setdefault(inst, ([], []))
             positions[inst][0].append(j)
             positions[inst][1].append(units[inst].vr[var])
-        self._record_plan = [(units[inst], idx, refs) for inst, (idx, refs) in positions.items()]
+        self._record_plan = [(units[inst], idx, RealPort(units[inst], refs))
+                             for inst, (idx, refs) in positions.items()]
         self._row = np.empty(len(self.columns))
+        # after a dependency-ordered exchange every transferred value is final, so the row
+        # takes those from the transfers and reads only the outputs nobody is connected to
+        column = {name: j for j, name in enumerate(self.columns)}
+        covered = set()
+        for level in self.ordered:
+            for t in level:
+                names = [f"{t.src.name}.{v}" for v in t.src_names]
+                t.row_source = [i for i, n in enumerate(names) if n in column]
+                t.row_index = [column[names[i]] for i in t.row_source] or None
+                covered.update(column[names[i]] for i in t.row_source)
+        self._rest_plan = []
+        for unit, idx, port in self._record_plan:
+            keep = [(j, r) for j, r in zip(idx, port.refs) if j not in covered]
+            if keep:
+                self._rest_plan.append((unit, [j for j, _ in keep],
+                                        RealPort(unit, [r for _, r in keep])))
 
     def exchange_ordered(self) -> None:
         """Transfer every connection in dependency order (one level after the other)."""
         for level in self.ordered:
             for transfer in level:
-                transfer.run()
+                transfer.run_into(self._row)
+
+    def row_after_ordered_exchange(self) -> np.ndarray:
+        """Like :meth:`row`, right after :meth:`exchange_ordered`: reads only the rest."""
+        for unit, idx, port in self._rest_plan:
+            self._row[idx] = np.frombuffer(port.read())
+        return self._row
 
     def exchange_lagged(self) -> None:
         """Read every connected output first, then set every input (no ordering)."""
@@ -274,8 +349,8 @@ class CoSimulation:
 
     def row(self) -> np.ndarray:
         """Return every recorded output, in column order."""
-        for unit, idx, refs in self._record_plan:
-            self._row[idx] = unit.get(refs)
+        for unit, idx, port in self._record_plan:
+            self._row[idx] = np.frombuffer(port.read())
         return self._row
 
     def step_all(self, t: float, h: float) -> None:
@@ -330,7 +405,8 @@ def run_master(master: str, scenario: Scenario, fmu_paths: dict[str, Path],
             if count is not None:
                 iterations.append(count)
             if n % sim.output_interval == 0:
-                recorder.record_row(t, cosim.row())
+                row = cosim.row_after_ordered_exchange() if master == "jacobi" else cosim.row()
+                recorder.record_row(t, row)
             if n == n_steps:
                 break
             count = step(cosim, t, h, sim)
