@@ -4,8 +4,8 @@
 
 Runs the default scenario with the communication step ``h = k * dt``, ``k = 1, 2, 4, 8,
 16``, for each master, and compares with the monolithic solver at ``dt`` on the common
-communication points. The error of a run is the largest, over the signals below, of
-``max_t |x - x_ref| / max_t |x_ref|``. Writes ``coupling_error.csv``,
+communication points. The error of a run is, separately for the vehicle's and the pavement's signals below,
+the largest ``max_t |x - x_ref| / max_t |x_ref|``. Writes ``coupling_error.csv``,
 ``coupling_error.png`` (log-log) and ``coupling_error.md`` (the table and the observed
 orders) into ``--out``.
 """
@@ -20,8 +20,8 @@ import numpy as np
 from .monolithic import run_monolithic
 from .scenario import load_scenario
 
-SIGNALS = ["vehicle.z_b", "vehicle.a_b", "vehicle.F[1]", "vehicle.F[2]", "pavement.w[1]",
-           "pavement.w_probe"]
+SIGNALS = {"vehicle": ["vehicle.z_b", "vehicle.a_b", "vehicle.F[1]", "vehicle.F[2]"],
+           "pavement": ["pavement.w[1]", "pavement.w[2]", "pavement.w_probe", "pavement.wdot[1]"]}
 CASES = [("jacobi", []), ("jacobi-lagged", []), ("gauss-seidel", []),
          ("iterative", ["simulation.hold='start'"]), ("iterative", ["simulation.hold='trapezoidal'"])]
 FACTORS = (1, 2, 4, 8, 16)
@@ -49,18 +49,20 @@ def run_study(stop_time: float, factors=FACTORS, cases=CASES, fmu_paths=None, pr
             run = run_master(master, sc, paths)
             if run.stopped:
                 raise RuntimeError(f"{master} k={k}: {run.stopped}")
-            err = max(float(np.abs(run[s] - reference[s][::k]).max() / np.abs(reference[s]).max())
-                      for s in SIGNALS)
+            err = {unit: max(float(np.abs(run[s] - reference[s][::k]).max() / np.abs(reference[s]).max())
+                             for s in names) for unit, names in SIGNALS.items()}
             rows.append((k, err, run.info.get("wall_time_loop_s", float("nan")), run.info))
-            progress(f"{label(master, extra):26s} k={k:2d}  error {err:.3e}")
+            progress(f"{label(master, extra):26s} k={k:2d}  vehicle {err['vehicle']:.3e}  "
+                     f"pavement {err['pavement']:.3e}")
         table[label(master, extra)] = rows
     return table, reference
 
 
-def observed_orders(rows) -> list[float]:
+def observed_orders(rows, unit: str) -> list[float]:
     """Orders between consecutive k (nan where an error is zero)."""
     out = []
     for (k0, e0, *_), (k1, e1, *_) in zip(rows, rows[1:]):
+        e0, e1 = e0[unit], e1[unit]
         out.append(math.log(e1 / e0) / math.log(k1 / k0) if e0 > 0 and e1 > 0 else float("nan"))
     return out
 
@@ -71,38 +73,44 @@ def write_outputs(table, out: Path, stop_time: float, dt: float) -> None:
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    lines = ["master,k,h_s,error,wall_time_s"]
+    lines = ["master,k,h_s,error_vehicle,error_pavement,wall_time_s"]
     for name, rows in table.items():
         for k, err, wall, _ in rows:
-            lines.append(f"{name},{k},{k * dt:.6g},{err:.6e},{wall:.3f}")
+            lines.append(f"{name},{k},{k * dt:.6g},{err['vehicle']:.6e},{err['pavement']:.6e},{wall:.3f}")
     (out / "coupling_error.csv").write_text("\n".join(lines) + "\n")
 
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for name, rows in table.items():
-        ks = np.array([r[0] for r in rows], dtype=float)
-        errs = np.array([max(r[1], 1e-17) for r in rows])
-        ax.loglog(ks * dt * 1e3, errs, "o-", label=name)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     h = np.array([FACTORS[0], FACTORS[-1]], dtype=float) * dt * 1e3
-    ref = max(rows[-1][1] for rows in table.values())
-    ax.loglog(h, ref * (h / h[-1]), "k--", lw=0.8, label="slope 1")
-    ax.set_xlabel("communication step h [ms]")
-    ax.set_ylabel("max relative error vs monolithic")
-    ax.set_title(f"Coupling error, default scenario, {stop_time:g} s")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    for ax, unit in zip(axes, SIGNALS):
+        for name, rows in table.items():
+            ks = np.array([r[0] for r in rows], dtype=float)
+            errs = np.array([max(r[1][unit], 1e-17) for r in rows])
+            ax.loglog(ks * dt * 1e3, errs, "o-", label=name)
+        ref = max(rows[-1][1][unit] for rows in table.values())
+        ax.loglog(h, ref * (h / h[-1]), "k--", lw=0.8, label="slope 1")
+        ax.set_xlabel("communication step h [ms]")
+        ax.set_ylabel("max relative error vs monolithic")
+        ax.set_title(f"{unit} signals")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"Coupling error, default scenario, {stop_time:g} s (errors of 0 drawn at 1e-17)")
     fig.tight_layout()
     fig.savefig(out / "coupling_error.png", dpi=110)
     plt.close(fig)
 
-    header = "| master | " + " | ".join(f"h = {k} dt" for k in FACTORS) + " | observed order (k = 2..16) |"
-    sep = "|---" * (len(FACTORS) + 2) + "|"
-    body = []
-    for name, rows in table.items():
-        orders = observed_orders(rows)
-        tail = [o for o in orders[1:] if not math.isnan(o)]
-        order = f"{np.mean(tail):.2f}" if tail else "-"
-        body.append(f"| {name} | " + " | ".join(f"{r[1]:.2e}" for r in rows) + f" | {order} |")
-    (out / "coupling_error.md").write_text("\n".join([header, sep] + body) + "\n")
+    text = []
+    for unit in SIGNALS:
+        header = (f"| master ({unit}) | " + " | ".join(f"h = {k} dt" for k in FACTORS)
+                  + " | observed order (k = 2..16) |")
+        sep = "|---" * (len(FACTORS) + 2) + "|"
+        body = []
+        for name, rows in table.items():
+            orders = observed_orders(rows, unit)
+            tail = [o for o in orders[1:] if not math.isnan(o)]
+            order = f"{np.mean(tail):.2f}" if tail else "-"
+            body.append(f"| {name} | " + " | ".join(f"{r[1][unit]:.2e}" for r in rows) + f" | {order} |")
+        text += [header, sep] + body + [""]
+    (out / "coupling_error.md").write_text("\n".join(text))
 
 
 def main(argv=None) -> int:
