@@ -50,6 +50,9 @@ VEHICLE_ROWS = {
                "beta3": "1/m2", "beta4": "1", "v": "m/s", "x0": "m", "y0": "m", "B0": "m",
                "L0": "m", "nonlinear": "Boolean", "static_load": "Boolean",
                "tire_liftoff": "Boolean", "dt": "s"}),
+    # added with the random roads (issue 7; docs/fmus.md, README): not yet in INTERFACE.md,
+    # which is read-only for the developers
+    **_params({"roughness": "String", "road_class": "String", "seed": "Integer"}),
 }
 
 PAVEMENT_ROWS = {

@@ -112,3 +112,32 @@ def test_per_wheel_problems_name_the_wheel_and_all_are_collected():
         VehicleParams(m_t=(190.0, -380.0, 190.0, 380.0), c_s=(1.0, 2.0, -3.0, 4.0), m_b=0.0).validated()
     fields = sorted(p.field for p in err.value.problems)
     assert fields == ["c_s[3]", "m_b", "m_t[2]"]
+
+
+def test_iso8608_roughness_option_puts_left_and_right_tracks_under_the_wheels():
+    from fmus.vehicle.roads import ISO8608Road
+
+    p = VehicleParams(roughness="iso8608", road_class="D", seed=7)
+    road = ISO8608Road("D", 7)
+    x, _, _ = model.contact_points(p, 2.0)
+    r, slope = model.roughness(p, x)
+    for i, track in enumerate((0, 0, 1, 1)):
+        ri, si = road.evaluate(np.array([x[i]]), track)
+        assert r[i] == pytest.approx(ri[0], rel=1e-12) and slope[i] == pytest.approx(si[0], rel=1e-12)
+    assert r[0] != pytest.approx(r[2])          # independent tracks
+    later, _, _ = model.contact_points(p, 2.0 + p.wheelbase / p.v)
+    assert model.roughness(p, later)[0][1] == pytest.approx(r[0], abs=1e-12)
+
+
+def test_iso8608_run_is_finite_and_scales_with_class():
+    from fmus.pavement.model import PavementParams
+    from orchestrator.monolithic import run_monolithic
+
+    rms = []
+    for road_class in ("B", "D"):
+        vp = VehicleParams(roughness="iso8608", road_class=road_class, seed=1)
+        rec = run_monolithic(vp, PavementParams(NM=4, NN=3), 2.0)
+        assert rec.stopped is None and np.isfinite(rec.data[:rec.rows]).all()
+        rms.append(np.sqrt(np.mean(rec["vehicle.r[1]"] ** 2)))
+    # two classes apart: 16 times the PSD, 4 times the rms of the profile (same seed)
+    assert rms[1] / rms[0] == pytest.approx(4.0, rel=1e-9)

@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..params import Checker
+from .roads import ISO8608_CLASSES, ISO8608Road
 
 __all__ = [
     "VehicleParams", "TireForces", "N_DOF", "N_WHEELS", "GRAVITY",
@@ -31,6 +32,8 @@ __all__ = [
 
 N_DOF = 7
 N_WHEELS = 4
+ROUGHNESS = ("sine", "iso8608")
+TRACK = (0, 0, 1, 1)  # road track under wheels 1..4: 0 = left (1, 2), 1 = right (3, 4)
 GRAVITY = 9.81  # m/s^2, only used for the optional static wheel loads
 
 FOUR = tuple[float, float, float, float]
@@ -66,6 +69,12 @@ class VehicleParams:
         across the plate, m.
     B0, L0 : float
         Amplitude (m) and wavelength (m) of the sinusoidal roughness.
+    roughness : {"sine", "iso8608"}
+        The road profile: the chapter's sinusoid, or an ISO 8608 random road.
+    road_class : str
+        ISO 8608 class "A" ... "H" (used when ``roughness = "iso8608"``).
+    seed : int
+        Seed of the random road; left and right tracks are independent.
     nonlinear : bool
         False sets beta1..beta4 to zero and makes the damper linear (exponent 1).
     static_load : bool
@@ -97,6 +106,9 @@ class VehicleParams:
     y0: float = 12.0
     B0: float = 0.002
     L0: float = 2.3
+    roughness: str = "sine"
+    road_class: str = "C"
+    seed: int = 0
     nonlinear: bool = True
     static_load: bool = False
     tire_liftoff: bool = False
@@ -121,6 +133,9 @@ class VehicleParams:
         check.non_negative("c_s", "c_t", "B0", "beta1", "beta2", "beta3")
         check.in_range("beta4", 0.0, 1.0, open_high=True)
         check.finite("v", "x0", "y0")
+        check.choice("roughness", ROUGHNESS)
+        check.choice("road_class", tuple(ISO8608_CLASSES))
+        check.integer("seed", 0, 2 ** 63 - 1)
         check.boolean("nonlinear", "static_load", "tire_liftoff")
         return check.problems
 
@@ -153,6 +168,11 @@ class VehicleParams:
             a, b, np.vstack([np.ones(N_WHEELS), a, b]),
             np.array([self.m_b, self.I_p, self.I_r, *self.m_t], dtype=float),
             np.array([-d_f, -d_r, d_f, d_r]))
+
+    @functools.cached_property
+    def road(self) -> ISO8608Road:
+        """The ISO 8608 random road of ``road_class`` and ``seed`` (built once)."""
+        return ISO8608Road(self.road_class, self.seed)
 
     @functools.cached_property
     def arrays_static(self) -> np.ndarray:
@@ -226,7 +246,11 @@ def contact_points(p: VehicleParams, t: float) -> tuple[np.ndarray, np.ndarray, 
 
 
 def roughness(p: VehicleParams, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return the road roughness ``r(x) = B0 sin(2 pi x / L0)`` and its slope ``dr/dx``.
+    """Return the road roughness under the tires and its slope ``dr/dx``.
+
+    ``roughness = "sine"``: the chapter's ``r(x) = B0 sin(2 pi x / L0)`` on both tracks;
+    ``"iso8608"``: the random road of :mod:`fmus.vehicle.roads`, wheels 1 and 2 on the
+    left track, 3 and 4 on the right.
 
     Parameters
     ----------
@@ -240,6 +264,8 @@ def roughness(p: VehicleParams, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     slope : ndarray, shape (4,)
         ``dr/dx`` (-).
     """
+    if p.roughness == "iso8608":
+        return p.road.evaluate(x, TRACK[:len(x)] if len(x) == N_WHEELS else 0)
     k = 2.0 * math.pi / p.L0
     phase = k * np.asarray(x, dtype=float)
     return p.B0 * np.sin(phase), (p.B0 * k) * np.cos(phase)
@@ -342,7 +368,7 @@ def stiffness_jacobian(p: VehicleParams, eps: float = 1e-7) -> np.ndarray:
     with the tire forces of :func:`tire_forces`), so it linearises exactly the equations
     that are integrated.
     """
-    flat = p.replace(B0=0.0, tire_liftoff=False).effective()
+    flat = p.replace(B0=0.0, roughness="sine", tire_liftoff=False).effective()
     zeros4 = np.zeros(N_WHEELS)
     vel = np.zeros(N_DOF)
 
