@@ -2,7 +2,7 @@
 single runs, faults (a killed worker, a run that raises, a run that stops early),
 interrupt and resume, and a separately started cluster reached by ``--scheduler``.
 
-Runs are short (0.2-1.5 s of simulated time); the FMU master is used where the point is
+Runs are short (0.2-5 s of simulated time, at most about a second of wall time); the FMU master is used where the point is
 that the FMUs reach the workers through the cluster.
 """
 from __future__ import annotations
@@ -90,8 +90,8 @@ def test_validation_one_message_per_problem():
         sw.parse_sweep({"sweep": {}, "axes": {"vehicle.B0": [0.002, -1.0, -1.0],
                                               "vehicle.wings": [1.0]}})
     problems = info.value.problems
-    assert [p.field for p in problems] == ["vehicle.wings"] or \
-        sorted(p.field for p in problems) == ["vehicle.B0", "vehicle.wings"]
+    assert sorted((p.field, p.value) for p in problems) == [("vehicle.B0", -1.0),
+                                                            ("vehicle.wings", 1.0)]
     assert all(p.field in str(info.value) for p in problems)
     with pytest.raises(sw.SweepError) as info:
         sw.parse_sweep({"sweep": {"combine": "zip"},
@@ -164,14 +164,14 @@ def test_killed_worker_and_failing_runs_are_recorded(tmp_path):
 [sweep]
 metrics = ["rms_a_b", "max_F"]
 [set]
-"simulation.stop_time" = 1.5
+"simulation.stop_time" = 5.0
 "simulation.master" = "monolithic"
 [axes]
 "vehicle.B0" = [0.002, 0.003, 0.004, 0.005, 0.006, 0.007]
 """)
     s = sw.load_sweep(f)
     # a run that stops early (the front tire leaves the plate at t = 0.1 s) ...
-    off = load_scenario("paper", ["simulation.stop_time=1.5", "simulation.master=monolithic",
+    off = load_scenario("paper", ["simulation.stop_time=5.0", "simulation.master=monolithic",
                                   "vehicle.x0=599.0"])
     # ... and one that raises on the worker (a master that does not exist, past validation)
     broken = dataclasses.replace(off, vehicle=dataclasses.replace(off.vehicle, x0=200.0),
@@ -189,7 +189,7 @@ metrics = ["rms_a_b", "max_F"]
             # the worker that just finished a run has started the next one: kill it mid-run
             if killed or rec.get("worker") not in pids or rec["status"] != "done":
                 return
-            time.sleep(0.3)
+            time.sleep(0.2)   # a run takes ~1 s here
             busy = client.processing().get(rec["worker"], [])
             if busy:
                 killed["worker"], killed["key"] = rec["worker"], busy[0]
@@ -222,7 +222,7 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path):
 [sweep]
 metrics = ["rms_a_b"]
 [set]
-"simulation.stop_time" = 1.5
+"simulation.stop_time" = 4.0
 "simulation.master" = "monolithic"
 [axes]
 "vehicle.B0" = [0.002, 0.003, 0.004, 0.005, 0.006, 0.007]
