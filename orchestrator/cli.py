@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from .scenario import MASTERS, ScenarioError, load_scenario
+from .sweep import add_parser as _add_sweep_parser
+from .sweep import run_cli as _cmd_sweep
 
 __all__ = ["main", "build_parser"]
 
@@ -49,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     build = sub.add_parser("build-fmus", help="build Vehicle.fmu and Pavement.fmu")
     build.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
+    _add_sweep_parser(sub)
     return parser
 
 
@@ -97,7 +100,7 @@ def _cmd_build(args) -> int:
     return main_build(args.out)
 
 
-COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build}
+COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build, "sweep": _cmd_sweep}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -42,7 +42,7 @@ def coupled_omega_max(vp: VehicleParams, pp: PavementParams) -> float:
     x, y, _ = vehicle.contact_points(vp, 0.0)
     inside = model.on_plate(x, y)
     sx, _, sy = model.shapes_at(x[inside], y[inside])
-    phi = np.einsum("im,in->imn", sx, sy).reshape(len(sx), -1)  # (n_tires, n_modes)
+    phi = np.einsum("im,in->imn", sx, sy).reshape(len(sx), sx.shape[1] * sy.shape[1])
     k_t = np.asarray(vp.k_t)[inside]
     n_v, n_p = vehicle.N_DOF, phi.shape[1]
     wheels = 3 + np.flatnonzero(inside)

@@ -227,6 +227,20 @@ def _check_simulation(sim: Simulation, vp: VehicleParams, pp: PavementParams,
                                         f"must be a whole multiple of {name} = {dt} s"))
 
 
+def _check_start_on_plate(vp: VehicleParams, pp: PavementParams, problems: list[Problem]) -> None:
+    from fmus.vehicle.model import contact_points
+
+    x, y, _ = contact_points(vp, 0.0)
+    for i in range(len(x)):
+        if not (0.0 <= x[i] <= pp.L and 0.0 <= y[i] <= pp.B):
+            key = "vehicle.x0" if not 0.0 <= x[i] <= pp.L else "vehicle.y0"
+            value = vp.x0 if key == "vehicle.x0" else vp.y0
+            problems.append(Problem(key, value, f"puts tire {i + 1} off the plate at t = 0 "
+                                    f"(contact point ({x[i]:.6g}, {y[i]:.6g}) m; plate "
+                                    f"{pp.L:g} m x {pp.B:g} m)"))
+            return
+
+
 def _stability(vp: VehicleParams, pp: PavementParams, problems: list[Problem]) -> None:
     from .modes import stability_limit
 
@@ -265,6 +279,8 @@ def build_scenario(data: dict, overrides: Iterable[tuple[str, str, Any]] = (), *
                       + [Problem(f"pavement.{p.field}", p.value, p.message) for p in pp.problems()])
     problems += model_problems
     _check_simulation(sim, vp, pp, problems)
+    if not model_problems:
+        _check_start_on_plate(vp, pp, problems)
     if check_stability and not model_problems:
         _stability(vp, pp, problems)
     if problems:
