@@ -52,6 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     build = sub.add_parser("build-fmus", help="build Vehicle.fmu and Pavement.fmu")
     build.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
     _add_sweep_parser(sub)
+    from .report import add_parser as add_report_parser
+    add_report_parser(sub)
     return parser
 
 
@@ -94,13 +96,20 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    from .report import run_cli
+
+    return run_cli(args)
+
+
 def _cmd_build(args) -> int:
     from fmus.build import main_build
 
     return main_build(args.out)
 
 
-COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build, "sweep": _cmd_sweep}
+COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build, "sweep": _cmd_sweep,
+            "report": _cmd_report}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
