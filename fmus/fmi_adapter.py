@@ -30,12 +30,13 @@ import math
 from typing import Any, Callable
 
 import numpy as np
-from pythonfmu import Boolean, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
 from .unit import NonFiniteInputError, OffPlateError, StepSizeError
 
-__all__ = ["FmiError", "UnitAdapter", "state_to_bytes", "state_from_bytes", "STATE_FORMAT"]
+__all__ = ["FmiError", "UnitAdapter", "AdaptedSlave", "state_to_bytes", "state_from_bytes",
+           "STATE_FORMAT"]
 
 #: tag and version of the serialized FMU state
 STATE_FORMAT = "vrcosim-fmu-state/1"
@@ -359,6 +360,47 @@ class UnitAdapter:
         self.initialized = bool(state["initialized"])
         self.stale = False
         self._out = None
+
+
+class AdaptedSlave(Fmi2Slave):
+    """Base of the two FMU classes: every FMI call goes to a :class:`UnitAdapter`.
+
+    Subclasses set ``TABLE`` (the interface table), ``PARAMS`` (the parameter dataclass),
+    ``UNIT`` (the :class:`fmus.unit.Unit` subclass) and ``OWNER`` (``"vehicle"`` or
+    ``"pavement"``), plus pythonfmu's ``author``, ``description`` and ``license``.
+    """
+
+    TABLE: tuple = ()
+    PARAMS: type = type(None)
+    UNIT: type = type(None)
+    OWNER = ""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.adapter = UnitAdapter(self, self.TABLE, self.PARAMS, self.UNIT, self.OWNER)
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.adapter.setup_experiment(start_time)
+
+    def exit_initialization_mode(self):
+        self.adapter.exit_initialization_mode()
+
+    def do_step(self, current_time, step_size):
+        return self.adapter.do_step(current_time, step_size)
+
+    def _get_fmu_state(self):
+        return self.adapter.get_state()
+
+    def _set_fmu_state(self, state):
+        self.adapter.set_state(state)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return state_to_bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return state_from_bytes(data)
 
 
 # ------------------------------------------------------------ serialization

@@ -10,7 +10,7 @@ import dataclasses
 import math
 from typing import Any, Iterable, NamedTuple
 
-__all__ = ["Problem", "ParameterError", "Checker"]
+__all__ = ["Problem", "ParameterError", "Checker", "ParamsMixin"]
 
 
 class Problem(NamedTuple):
@@ -132,3 +132,26 @@ class Checker:
 def field_names(cls: type) -> tuple[str, ...]:
     """Return the dataclass field names of ``cls``."""
     return tuple(f.name for f in dataclasses.fields(cls))
+
+
+class ParamsMixin:
+    """``validated()`` and ``replace()`` for the frozen parameter dataclasses.
+
+    Subclasses define ``OWNER`` (used in messages) and ``problems()``.
+    """
+
+    OWNER = "model"
+
+    def problems(self) -> list[Problem]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def validated(self):
+        """Return ``self`` if valid, else raise :class:`ParameterError` with every problem."""
+        problems = self.problems()
+        if problems:
+            raise ParameterError(self.OWNER, problems)
+        return self
+
+    def replace(self, **changes):
+        """Return a copy with some fields changed."""
+        return dataclasses.replace(self, **changes)

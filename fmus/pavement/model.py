@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..params import Checker
+from ..params import Checker, ParamsMixin
 from . import quadrature
 
 __all__ = ["PavementParams", "Burgers", "Section", "PavementModel", "Shapes", "burgers_constants",
@@ -36,7 +36,7 @@ COUPLINGS = ("full", "self")
 
 
 @dataclass(frozen=True)
-class PavementParams:
+class PavementParams(ParamsMixin):
     """Parameters of the road, with the chapter's values as defaults (SI units).
 
     Attributes
@@ -95,6 +95,8 @@ class PavementParams:
     modal_coupling: str = "full"
     dt: float = 1e-3
 
+    OWNER = "pavement"
+
     def problems(self):
         """Return the list of :class:`~fmus.params.Problem` found in these parameters."""
         check = Checker(self)
@@ -115,17 +117,6 @@ class PavementParams:
                 check.require(0.0 <= value <= extent, name, value,
                               f"must lie on the plate, in [0, {extent}]")
         return check.problems
-
-    def validated(self) -> "PavementParams":
-        """Return ``self`` if valid, else raise :class:`~fmus.params.ParameterError`."""
-        check = Checker(self)
-        check.problems = self.problems()
-        check.raise_if_any("pavement")
-        return self
-
-    def replace(self, **changes) -> "PavementParams":
-        """Return a copy with some fields changed."""
-        return dataclasses.replace(self, **changes)
 
     def effective(self) -> "PavementParams":
         """Return the parameters actually used: betas zeroed when not ``nonlinear``."""

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..params import Checker
+from ..params import Checker, ParamsMixin
 from .roads import ISO8608_CLASSES, ISO8608Road
 
 __all__ = [
@@ -40,7 +40,7 @@ FOUR = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
-class VehicleParams:
+class VehicleParams(ParamsMixin):
     """Parameters of the truck, with the chapter's values as defaults (SI units).
 
     Attributes
@@ -114,6 +114,8 @@ class VehicleParams:
     tire_liftoff: bool = False
     dt: float = 1e-3
 
+    OWNER = "vehicle"
+
     ARRAY_FIELDS = ("m_t", "k_s", "c_s", "k_t", "c_t")
 
     def __post_init__(self):
@@ -138,17 +140,6 @@ class VehicleParams:
         check.integer("seed", 0, 2 ** 63 - 1)
         check.boolean("nonlinear", "static_load", "tire_liftoff")
         return check.problems
-
-    def validated(self) -> "VehicleParams":
-        """Return ``self`` if valid, else raise :class:`~fmus.params.ParameterError`."""
-        check = Checker(self)
-        check.problems = self.problems()
-        check.raise_if_any("vehicle")
-        return self
-
-    def replace(self, **changes) -> "VehicleParams":
-        """Return a copy with some fields changed."""
-        return dataclasses.replace(self, **changes)
 
     def effective(self) -> "VehicleParams":
         """Return the parameters actually used: betas zeroed when not ``nonlinear``."""
