@@ -53,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--out", default="build/fmus", help="output folder (default: build/fmus)")
     _add_sweep_parser(sub)
     from .report import add_parser as add_report_parser
+    from .ssp import add_parser as add_ssp_parser
+    add_ssp_parser(sub)
     add_report_parser(sub)
     return parser
 
@@ -96,6 +98,12 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_export_ssp(args) -> int:
+    from .ssp import run_cli
+
+    return run_cli(args)
+
+
 def _cmd_report(args) -> int:
     from .report import run_cli
 
@@ -109,7 +117,7 @@ def _cmd_build(args) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "modes": _cmd_modes, "build-fmus": _cmd_build, "sweep": _cmd_sweep,
-            "report": _cmd_report}
+            "report": _cmd_report, "export-ssp": _cmd_export_ssp}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

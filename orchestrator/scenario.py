@@ -295,12 +295,23 @@ def load_scenario(path_or_name: Optional[str] = None,
     Parameters
     ----------
     path_or_name : str, optional
-        Path to a ``.toml`` file, or the name of a built-in scenario.
+        Path to a ``.toml`` file or an ``.ssp`` archive written by ``vrcosim export-ssp``,
+        or the name of a built-in scenario.
     overrides : iterable of str
         ``section.key=value`` strings, applied after the file.
     """
     target = path_or_name or "paper"
     path = Path(target)
+    if path.suffix.lower() == ".ssp":
+        from .ssp import scenario_data_from_ssp
+
+        try:
+            data, name = scenario_data_from_ssp(path)
+        except (OSError, ValueError) as err:
+            raise ScenarioError([Problem("scenario", str(path), f"is not a readable SSP ({err})")],
+                                str(path)) from None
+        parsed = [parse_override(o) for o in overrides]
+        return build_scenario(data, parsed, name=name, source=str(path), check_stability=check_stability)
     if not path.is_file():
         builtin = builtin_scenario_path(target)
         if builtin is None:

@@ -92,3 +92,20 @@ def test_every_kind_of_bad_input_in_one_file_is_reported_at_once(tmp_path, capsy
     err = capsys.readouterr().err
     for key in ("vehicle.m_b", "vehicle.wheels", "vehicle.k_s", "pavement.mu1", "simulation.master", "road"):
         assert key in err, key
+
+
+def test_export_ssp_then_run_the_ssp_equals_the_toml_run(tmp_path, capsys, monkeypatch, fmu_paths):
+    import orchestrator.fmu_cache as cache
+    monkeypatch.setattr(cache, "fmu_paths", lambda: fmu_paths)
+    settings = ["--set", "simulation.stop_time=0.1", "--set", "vehicle.B0=0.004",
+                "--set", "pavement.modal_coupling=self"]
+    ssp = tmp_path / "case.ssp"
+    assert main(["export-ssp", *settings, "--out", str(ssp)]) == 0
+    assert main(["run", str(ssp), "--out", str(tmp_path / "ssp"), "--quiet", "--no-plots"]) == 0
+    assert main(["run", *settings, "--out", str(tmp_path / "toml"), "--quiet", "--no-plots"]) == 0
+    a, b = read_csv(tmp_path / "ssp" / "results.csv"), read_csv(tmp_path / "toml" / "results.csv")
+    assert a.dtype.names == b.dtype.names and len(a) == len(b) == 101
+    for name in a.dtype.names:
+        np.testing.assert_array_equal(a[name], b[name])
+    sidecar = json.loads((tmp_path / "ssp" / "results.json").read_text())
+    assert sidecar["scenario"]["pavement"]["modal_coupling"] == "self"
