@@ -542,6 +542,23 @@ Summary: {counts['reproduced']} reproduced, {counts['partly']} partly, {counts['
   FMU `jacobi` master bit for bit at h = dt.
 * Amplitudes are peak values after the transient (`max_a_b`, `max_w`); "low" and "high"
   frequency are ≤ 5 Hz and ≥ 10 Hz.
+
+## Reading the results
+
+* The pavement displacement at the plate centre is modulated by the truck's approach and
+  departure (it passes x = 300 m at t = 10 s): with 10 × 10 global modes the "pavement
+  motion" is a forced response whose envelope follows the moving load. Its Poincaré points
+  therefore spread along a curve even when the dynamics is strictly periodic in the
+  vehicle's frame; a "quasi-periodic" label for it reflects that envelope, not a second
+  frequency of the dynamics. Benettin's exponent of the whole coupled system is the
+  sharper criterion: negative means nearby states converge (no chaos).
+* Wolf's time-series method is biased (tests: −14 % to +6 % on Lorenz, depending on the
+  evolution time); its numbers here are indicative only.
+* The parameter effects are measured on the default case (B0 = 2 mm, 10 m/s), where the
+  deflection-dependent nonlinearities (β1, β2, β3, β5–β7) are barely engaged; the chapter
+  does not say for which case it ranked them. A larger B0 would rank them differently.
+* Nothing was tuned: the parameters are the chapter's (MODEL.md), and where the chapter's
+  numbers cannot follow from them (road frequencies, step limit) the table says so.
 """
     path = out / "reproduction.md"
     path.write_text(text)
