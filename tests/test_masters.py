@@ -96,3 +96,12 @@ def test_cli_run_jacobi_writes_guids_and_versions(tmp_path, capsys, monkeypatch,
     assert sidecar["master"] == "jacobi"
     assert set(sidecar["fmus"]) == {"vehicle", "pavement"}
     assert all(len(f["guid"]) >= 32 for f in sidecar["fmus"].values())
+
+
+@pytest.mark.slow
+def test_jacobi_equals_monolithic_bit_for_bit_over_the_whole_default_scenario(fmu_paths):
+    sc = scenario()
+    run = run_master("jacobi", sc, fmu_paths)
+    ref = run_monolithic(sc.vehicle, sc.pavement, sc.simulation.stop_time)
+    assert len(run) == len(ref) == 20001
+    np.testing.assert_array_equal(run.data[:run.rows], ref.data[:ref.rows])
