@@ -13,7 +13,7 @@
   when a master sets inputs and reads outputs at the same communication point;
 * ``doStep`` calls ``unit.do_step`` (whole internal steps, inputs held); a tire off the
   plate gives fmi2Discard, every other failure is logged with status error and aborts
-  the call (see :class:`FmiError`);
+  the call with fmi2Error (see :class:`FmiError`);
 * the FMU state is the unit's whole solver state plus the parameter values; it is
   serialized exactly (raw float64 bytes), without pickle.
 
@@ -36,7 +36,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from .unit import NonFiniteInputError, OffPlateError, StepSizeError
 
 __all__ = ["FmiError", "UnitAdapter", "AdaptedSlave", "state_to_bytes", "state_from_bytes",
-           "STATE_FORMAT"]
+           "STATE_FORMAT", "ERROR_CATEGORY"]
 
 #: tag and version of the serialized FMU state
 STATE_FORMAT = "vrcosim-fmu-state/1"
@@ -44,12 +44,34 @@ STATE_FORMAT = "vrcosim-fmu-state/1"
 _KINDS = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
 
+#: Log category of the one message logged when an FMI call fails with :class:`FmiError`.
+#: The FMU's status shim (fmus/shim/fmi2_shim.c) turns the fmi2Fatal that pythonfmu returns
+#: for the exception into fmi2Error when this category was logged during the call. Declared
+#: in the modelDescription's LogCategories (``AdaptedSlave.log_categories``).
+ERROR_CATEGORY = "vrcosimError"
+
+#: Python entry point -> FMI function, for the messages
+_FMI_NAMES = {
+    "setup_experiment": "fmi2SetupExperiment",
+    "enter_initialization_mode": "fmi2EnterInitializationMode",
+    "exit_initialization_mode": "fmi2ExitInitializationMode", "do_step": "fmi2DoStep",
+    "terminate": "fmi2Terminate", "get_real": "fmi2GetReal", "get_integer": "fmi2GetInteger",
+    "get_boolean": "fmi2GetBoolean", "get_string": "fmi2GetString", "set_real": "fmi2SetReal",
+    "set_integer": "fmi2SetInteger", "set_boolean": "fmi2SetBoolean",
+    "set_string": "fmi2SetString", "_get_fmu_state": "fmi2GetFMUstate",
+    "_set_fmu_state": "fmi2SetFMUstate",
+}
+
+
 class FmiError(RuntimeError):
     """A failure that FMI calls fmi2Error.
 
-    pythonfmu's native wrapper turns any Python exception into fmi2Fatal, so raising
-    this makes the call fail with fmi2Fatal; the messages that explain it have already
-    been logged with status error (see docs/fmus.md, "Return statuses").
+    The messages that explain it are logged with status error before it is raised. When
+    it leaves an FMI call, one more message with status error and the category
+    :data:`ERROR_CATEGORY` is logged (``"<owner> FMU: <fmi2Function> failed: <text>"``).
+    pythonfmu's native wrapper turns any Python exception into fmi2Fatal; the FMU's status
+    shim turns that into fmi2Error because of the category. An FMU built without the shim
+    (no C compiler at build time) returns fmi2Fatal (see docs/fmus.md, "Return statuses").
     """
 
 
@@ -135,7 +157,9 @@ class UnitAdapter:
         def guarded(*args):
             try:
                 return method(*args)
-            except FmiError:
+            except FmiError as err:
+                self.log(f"{self.owner} FMU: {_FMI_NAMES.get(name, name)} failed: {err}",
+                         Fmi2Status.error, ERROR_CATEGORY)
                 _RELEASED_BY_PYTHONFMU.append((self.slave, type(self.slave), self.slave.log_queue))
                 raise
             except Exception as err:
@@ -239,9 +263,9 @@ class UnitAdapter:
         return lambda: self.outputs()[base][index]
 
     # ---------------------------------------------------------------- helpers
-    def log(self, message: str, status=Fmi2Status.ok) -> None:
+    def log(self, message: str, status=Fmi2Status.ok, category: str | None = None) -> None:
         """Queue a log message for the FMI logger (flushed at the end of the call)."""
-        self.slave.log(message, status)
+        self.slave.log(message, status, category)
 
     def error(self, message: str) -> None:
         """Log a message with status error."""
@@ -369,6 +393,11 @@ class AdaptedSlave(Fmi2Slave):
     ``UNIT`` (the :class:`fmus.unit.Unit` subclass) and ``OWNER`` (``"vehicle"`` or
     ``"pavement"``), plus pythonfmu's ``author``, ``description`` and ``license``.
     """
+
+    #: pythonfmu's categories plus the one of the message that marks an fmi2Error
+    log_categories = {**Fmi2Slave.log_categories,
+                      ERROR_CATEGORY: "The reason an FMI call failed with fmi2Error "
+                                      "(one message per failed call)."}
 
     TABLE: tuple = ()
     PARAMS: type = type(None)
