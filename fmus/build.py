@@ -9,14 +9,28 @@ pythonfmu's modelDescription lacks what FMI tools and ``fmpy validate`` expect; 
 post-processed from :mod:`fmus.interface`: UnitDefinitions and a unit on every Real,
 ModelStructure ``Outputs`` with their dependencies (``dependencies=""`` where an output
 depends on no input) and ``InitialUnknowns``, the CoSimulation capability flags, a
-DefaultExperiment, and the FMI 2.0 schema order of the elements.
+DefaultExperiment, the log category of :data:`fmus.fmi_adapter.ERROR_CATEGORY`, and the
+FMI 2.0 schema order of the elements.
+
+pythonfmu's native library returns fmi2Fatal for every Python exception. In front of its
+``binaries/linux64/<Model>.so`` (renamed ``<Model>_pythonfmu.so``) each FMU gets the status
+shim compiled from ``fmus/shim/fmi2_shim.c``, which returns fmi2Error for the failures the
+slave marks with that category. That needs a C compiler (``$CC``, ``gcc`` or ``cc``) at
+build time; without one the FMU keeps pythonfmu's binary alone (fmi2Fatal), with one
+warning on stderr. ``resources/vrcosim_shim.txt`` in the FMU says which (:func:`shim_status`).
+The win64 binary is pythonfmu's, unchanged.
 
 Usage: ``vrcosim build-fmus [--out DIR]`` or ``python -m fmus.build [--out DIR]``.
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
+import os
+import platform
+import shlex
 import shutil
+import subprocess
 import sys
 import tempfile
 import uuid
@@ -26,9 +40,15 @@ from pathlib import Path
 
 from . import interface
 
-__all__ = ["MODELS", "build_fmu", "build_fmus", "postprocess_model_description", "main_build"]
+__all__ = ["MODELS", "build_fmu", "build_fmus", "postprocess_model_description", "main_build",
+           "compile_shim", "shim_status", "SHIM_RESOURCE"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+
+#: source of the status shim (fmi2Fatal -> fmi2Error for the slave's marked failures)
+SHIM_SOURCE = PACKAGE_DIR / "shim" / "fmi2_shim.c"
+#: file in the FMU that records whether the shim is in ("on ..." or "off: <why>")
+SHIM_RESOURCE = "resources/vrcosim_shim.txt"
 
 #: model identifier -> (interface table, bundled module with the slave class)
 MODELS = {
@@ -95,8 +115,13 @@ def _bundle_ignore(directory: str, names: list[str]) -> set[str]:
     return ignored
 
 
-def build_fmu(name: str, out_dir: str | Path, guid: uuid.UUID | None = None) -> Path:
-    """Build one FMU (``"Vehicle"`` or ``"Pavement"``) into ``out_dir``; return its path."""
+def build_fmu(name: str, out_dir: str | Path, guid: uuid.UUID | None = None,
+              shim: bool = True) -> Path:
+    """Build one FMU (``"Vehicle"`` or ``"Pavement"``) into ``out_dir``; return its path.
+
+    ``shim=False`` leaves pythonfmu's linux64 binary alone (fmi2Fatal for every failure);
+    with ``shim=True`` the status shim is compiled in if a C compiler is found.
+    """
     from pythonfmu.builder import FmuBuilder
 
     if name not in MODELS:
@@ -125,13 +150,92 @@ def build_fmu(name: str, out_dir: str | Path, guid: uuid.UUID | None = None) -> 
                     or m.startswith(package + ".")]:
             del sys.modules[mod]
         shutil.rmtree(stage, ignore_errors=True)
-    _rewrite_model_description(Path(raw), table, guid)
+    library, status = compile_shim() if shim else (None, "off: not requested (shim=False)")
+    _rewrite_fmu(Path(raw), name, table, guid, library, status)
     return Path(raw)
 
 
-def build_fmus(out_dir: str | Path = "build/fmus") -> dict[str, Path]:
-    """Build ``Vehicle.fmu`` and ``Pavement.fmu`` into ``out_dir``; return ``{name: path}``."""
-    return {name: build_fmu(name, out_dir) for name in MODELS}
+def build_fmus(out_dir: str | Path = "build/fmus", shim: bool = True) -> dict[str, Path]:
+    """Build ``Vehicle.fmu`` and ``Pavement.fmu`` into ``out_dir``; return ``{name: path}``.
+
+    Whether the status shim is in each FMU: :func:`shim_status`.
+    """
+    return {name: build_fmu(name, out_dir, shim=shim) for name in MODELS}
+
+
+# ------------------------------------------------------------ status shim
+_SHIM_CACHE: dict = {}       # (compiler, source hash) -> (library bytes or None, status)
+_SHIM_WARNED = False
+
+
+def _find_compiler() -> list[str] | None:
+    """The C compiler command: ``$CC`` if set, else ``gcc``, else ``cc``; None if none."""
+    candidates = [shlex.split(os.environ["CC"])] if os.environ.get("CC", "").strip() else []
+    candidates += [["gcc"], ["cc"]]
+    for argv in candidates:
+        exe = shutil.which(argv[0])
+        if exe:
+            return [exe, *argv[1:]]
+    return None
+
+
+def _warn_no_shim(why: str) -> None:
+    global _SHIM_WARNED
+    if not _SHIM_WARNED:
+        _SHIM_WARNED = True
+        print(f"vrcosim build-fmus: warning: building the FMUs without the status shim ({why}); "
+              "failures that should return fmi2Error return fmi2Fatal (docs/fmus.md, "
+              "\"Return statuses\")", file=sys.stderr)
+
+
+def compile_shim() -> tuple[bytes | None, str]:
+    """Compile ``fmus/shim/fmi2_shim.c`` for linux64 (once per process).
+
+    Returns ``(library, status)``: the shared library's bytes and ``"on: <compiler>"``, or
+    ``None`` and ``"off: <why>"`` (no compiler, not an x86-64 Linux build host, or the
+    compilation failed; warned once on stderr).
+    """
+    if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
+        why = f"off: the build host is {sys.platform}/{platform.machine()}, not linux x86-64"
+        _warn_no_shim(why[5:])
+        return None, why
+    cc = _find_compiler()
+    if cc is None:
+        why = "off: no C compiler found ($CC, gcc, cc)"
+        _warn_no_shim(why[5:])
+        return None, why
+    source = SHIM_SOURCE.read_bytes()
+    key = (tuple(cc), hashlib.sha256(source).hexdigest())
+    if key not in _SHIM_CACHE:
+        with tempfile.TemporaryDirectory(prefix="vrcosim_shim_") as tmp:
+            out = Path(tmp) / "shim.so"
+            cmd = [*cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(out),
+                   str(SHIM_SOURCE), "-ldl"]
+            try:
+                run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+                ok = run.returncode == 0 and out.is_file()
+                detail = (run.stderr or run.stdout).strip().splitlines()[-3:]
+            except (OSError, subprocess.SubprocessError) as err:
+                ok, detail = False, [f"{type(err).__name__}: {err}"]
+            if ok:
+                _SHIM_CACHE[key] = (out.read_bytes(), f"on: fmi2_shim.c (sha256 {key[1][:12]}) "
+                                                      f"compiled with {cc[0]}")
+            else:
+                _SHIM_CACHE[key] = (None, f"off: compiling the shim with {cc[0]} failed: "
+                                          + " | ".join(detail))
+    library, status = _SHIM_CACHE[key]
+    if library is None:
+        _warn_no_shim(status[5:])
+    return library, status
+
+
+def shim_status(fmu: str | Path) -> str:
+    """``"on: ..."`` if the FMU has the status shim, else ``"off: <why>"``."""
+    with zipfile.ZipFile(fmu) as z:
+        try:
+            return z.read(SHIM_RESOURCE).decode("utf-8").strip()
+        except KeyError:
+            return "off: no " + SHIM_RESOURCE
 
 
 # ------------------------------------------------------------ modelDescription
@@ -182,6 +286,15 @@ def postprocess_model_description(xml: bytes, table, guid: uuid.UUID | None = No
             ET.SubElement(unit, "BaseUnit",
                           {k: str(exponents[k]) for k in SI_BASE if exponents.get(k)})
 
+    from .fmi_adapter import ERROR_CATEGORY, AdaptedSlave
+
+    categories = root.find("LogCategories")
+    if categories is None:
+        categories = ET.SubElement(root, "LogCategories")
+    if not any(c.get("name") == ERROR_CATEGORY for c in categories):
+        ET.SubElement(categories, "Category", name=ERROR_CATEGORY,
+                      description=AdaptedSlave.log_categories[ERROR_CATEGORY])
+
     de = root.find("DefaultExperiment")
     if de is None:
         de = ET.SubElement(root, "DefaultExperiment")
@@ -214,14 +327,25 @@ def postprocess_model_description(xml: bytes, table, guid: uuid.UUID | None = No
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _rewrite_model_description(fmu: Path, table, guid: uuid.UUID) -> None:
+def _rewrite_fmu(fmu: Path, name: str, table, guid: uuid.UUID, shim: bytes | None,
+                 shim_state: str) -> None:
+    """Complete the modelDescription; put the shim in front of pythonfmu's linux64 binary."""
+    binary = f"binaries/linux64/{name}.so"
     tmp = fmu.with_name(fmu.name + ".tmp")
     with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
                 data = postprocess_model_description(data, table, guid)
+            elif item.filename == binary and shim is not None:
+                inner = zipfile.ZipInfo(f"binaries/linux64/{name}_pythonfmu.so", item.date_time)
+                inner.external_attr = item.external_attr
+                zout.writestr(inner, data, compress_type=zipfile.ZIP_DEFLATED)
+                data = shim
             zout.writestr(item, data, compress_type=zipfile.ZIP_DEFLATED)
+        note = zipfile.ZipInfo(SHIM_RESOURCE, zin.getinfo("modelDescription.xml").date_time)
+        note.external_attr = 0o644 << 16
+        zout.writestr(note, shim_state + "\n", compress_type=zipfile.ZIP_DEFLATED)
     tmp.replace(fmu)
 
 
