@@ -199,3 +199,68 @@ def test_main_build_writes_both_fmus(tmp_path, capsys):
     assert main_build(str(tmp_path / "out")) == 0
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["Pavement.fmu", "Vehicle.fmu"]
     assert "Vehicle.fmu" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------ status shim
+FMI2_CS_FUNCTIONS = (
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate",
+    "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal",
+    "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal", "fmi2SetInteger",
+    "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
+    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate", "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
+    "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+)
+
+
+@pytest.mark.parametrize("name", ["Vehicle", "Pavement"])
+def test_status_shim_is_in_front_of_pythonfmu(fmu_paths, name, tmp_path):
+    import ctypes
+    from pathlib import Path
+
+    import pythonfmu
+
+    from fmus import build
+
+    status = build.shim_status(fmu_paths[name])
+    if build._find_compiler() is None:
+        pytest.skip(f"no C compiler, so no shim: {status}")
+    assert status.startswith("on: fmi2_shim.c"), status
+    stock = Path(pythonfmu.__file__).parent / "resources" / "binaries"
+    with zipfile.ZipFile(fmu_paths[name]) as z:
+        z.extractall(tmp_path)
+        assert z.read(f"binaries/linux64/{name}_pythonfmu.so") == \
+            (stock / "linux64" / "libpythonfmu-export.so").read_bytes()
+        assert z.read(f"binaries/win64/{name}.dll") == \
+            (stock / "win64" / "pythonfmu-export.dll").read_bytes()     # untouched
+    shim = ctypes.CDLL(str(tmp_path / "binaries" / "linux64" / f"{name}.so"))
+    assert [f for f in FMI2_CS_FUNCTIONS if not hasattr(shim, f)] == []
+    shim.fmi2GetVersion.restype = shim.fmi2GetTypesPlatform.restype = ctypes.c_char_p
+    assert (shim.fmi2GetVersion(), shim.fmi2GetTypesPlatform()) == (b"2.0", b"default")
+
+
+def test_error_log_category_is_declared(descriptions):
+    from fmus.fmi_adapter import ERROR_CATEGORY
+
+    for md in descriptions.values():
+        assert ERROR_CATEGORY in [c.name for c in md.logCategories]
+
+
+def test_without_a_compiler_the_fmus_are_built_without_the_shim(tmp_path, monkeypatch, capsys):
+    from fmus import build
+
+    monkeypatch.setattr(build, "_find_compiler", lambda: None)
+    monkeypatch.setattr(build, "_SHIM_WARNED", False)
+    paths = build.build_fmus(tmp_path)
+    warning = capsys.readouterr().err
+    assert warning.count("warning: building the FMUs without the status shim") == 1, warning
+    assert "no C compiler found" in warning
+    for name, path in paths.items():
+        assert build.shim_status(path) == "off: no C compiler found ($CC, gcc, cc)"
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+        assert f"binaries/linux64/{name}.so" in names
+        assert f"binaries/linux64/{name}_pythonfmu.so" not in names
+        assert validate_fmu(str(path)) == []

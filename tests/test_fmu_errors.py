@@ -1,24 +1,47 @@
 """Bad input: each failure mode gives its status and a message naming what is wrong.
 
-The statuses asserted are the ones the FMUs really return. The issue asks for fmi2Error
-on an invalid parameter, a step that is not a multiple of ``dt`` and a non-finite input;
-pythonfmu 0.7.0's native wrapper cannot return fmi2Error from Python (every Python
-exception becomes fmi2Fatal, see docs/fmus.md "Return statuses"), so these calls return
-fmi2Fatal after logging the explanation with status error. Off-plate gives fmi2Discard.
+An invalid parameter, a step that is not a multiple of ``dt``, a non-finite input, a
+parameter set after initialization, a foreign FMU state and a ``doStep`` at the wrong
+time or after a failed initialization give fmi2Error; off-plate gives fmi2Discard; a
+genuine internal failure stays fmi2Fatal. pythonfmu 0.7.0 itself returns fmi2Fatal for
+every Python exception; the FMUs' status shim (fmus/shim/fmi2_shim.c) makes the marked
+ones fmi2Error (docs/fmus.md, "Return statuses"). The session's FMUs must have the shim
+whenever a C compiler is there (test_fmu_build.py); without one these tests expect Fatal.
 """
 from __future__ import annotations
 
+import json
 import math
+import shutil
 
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 
-from fmuhost import DISCARD, FATAL, FMICallException, Host
+from fmuhost import DISCARD, ERROR, FATAL, FMICallException, Host, _callbacks
+from fmus.build import build_fmus, shim_status
 
 W = (1, 2, 3, 4)
 
 
+@pytest.fixture(scope="module")
+def error(fmu_paths):
+    """The status of a marked failure: fmi2Error with the shim, fmi2Fatal without."""
+    return ERROR if shim_status(fmu_paths["Vehicle"]).startswith("on") else FATAL
+
+
 def _errors(host):
-    return host.messages("ERROR")
+    """The explanations (status error, category logStatusError), not the summary line."""
+    return [m for s, c, m in host.log if s == "ERROR" and c == "logStatusError"]
+
+
+def _summaries(host):
+    """The one-per-failed-call lines of category vrcosimError."""
+    return [m for s, c, m in host.log if c == "vrcosimError"]
+
+
+def _fatal_lines(host):
+    return host.messages("FATAL")
 
 
 def _start(fmu_paths, name, params=None):
@@ -38,23 +61,41 @@ def _start(fmu_paths, name, params=None):
      ["NM = 0: must lie in [1, 1000]", "modal_coupling = 'both': must be one of",
       "mu1 = 0.5: must lie in [0.0, 0.5)", "C = -3.0: must be non-negative"]),
 ])
-def test_invalid_parameters_fail_exit_initialization(fmu_paths, name, params, expected):
+def test_invalid_parameters_fail_exit_initialization(fmu_paths, name, params, expected, error):
     host = _start(fmu_paths, name, params)
     try:
         with pytest.raises(FMICallException) as info:
             host.fmu.exitInitializationMode()
         assert info.value.function == "fmi2ExitInitializationMode"
-        assert info.value.status == FATAL        # the issue asks for fmi2Error (3)
+        assert info.value.status == error
         errors = _errors(host)
         assert len(errors) == len(expected), errors          # one message per problem
         for text in expected:
             assert [e for e in errors if text in e], (text, errors)
         assert all(e.startswith(f"invalid {name.lower()} parameter ") for e in errors)
+        # one summary naming the call and every problem
+        summary, = _summaries(host)
+        assert summary.startswith(f"{name.lower()} FMU: fmi2ExitInitializationMode failed: "
+                                  f"{len(expected)} invalid {name.lower()} parameter(s): ")
+        for text in expected:
+            assert text.split(":")[0] in summary, (text, summary)
+        if error == ERROR:       # pythonfmu's contentless "Fatal py exception" line is gone
+            assert _fatal_lines(host) == []
         # the instance refuses to step afterwards, and says why
         with pytest.raises(FMICallException) as info:
             host.fmu.doStep(0.0, 1e-3)
+        assert info.value.status == error
         assert "not initialized" in _errors(host)[-1]
         assert expected[0].split(" =")[0] in _errors(host)[-1]
+        host.fmu.terminate()                     # terminate is harmless here: fmi2OK
+        # reset gives a fresh instance that initializes and steps with valid parameters
+        host.fmu.reset()
+        host.setup(0.0)
+        host.fmu.enterInitializationMode()
+        host.fmu.exitInitializationMode()
+        host.step(1e-3, 2)
+        assert all(math.isfinite(v) for v in
+                   host.get([v.name for v in host.md.modelVariables if v.causality == "output"]))
     finally:
         host.close()
 
@@ -72,19 +113,41 @@ def test_outputs_in_initialization_mode_follow_the_parameters(fmu_paths):
         host.close()
 
 
-def test_parameter_change_after_initialization_is_refused(fmu_paths):
+@pytest.mark.parametrize("param, value", [("v", 20.0), ("NM", 3), ("nonlinear", False),
+                                          ("roughness", "iso8608")])
+def test_parameter_change_after_initialization_is_refused(fmu_paths, error, param, value):
+    name = "Pavement" if param == "NM" else "Vehicle"
+    host = Host(fmu_paths[name], "p").start()
+    try:
+        host.step(1e-3)
+        with pytest.raises(FMICallException) as info:
+            host.set({param: value})
+        assert info.value.status == error
+        assert f"parameter {param} is fixed after initialization" in _errors(host)[-1]
+        assert repr(value) in _errors(host)[-1]
+        assert _summaries(host) == [f"{name.lower()} FMU: fmi2Set{host.kind[param]} failed: "
+                                    f"parameter {param} set after initialization"]
+        host.step(1e-3)                          # the instance goes on unchanged
+    finally:
+        host.close()
+
+
+def test_a_percent_sign_in_a_message_reaches_the_host_as_text(fmu_paths, error):
+    """pythonfmu passes messages as printf formats; the shim hands them on as text."""
+    if error != ERROR:
+        pytest.skip("without the shim a host's printf would read arguments that are not there")
     host = Host(fmu_paths["Vehicle"], "v").start()
     try:
         with pytest.raises(FMICallException) as info:
-            host.set({"v": 20.0})
-        assert info.value.status == FATAL
-        assert "parameter v is fixed after initialization" in _errors(host)[-1]
+            host.set({"roughness": "%s%n%d%%"})
+        assert info.value.status == ERROR
+        assert "refusing to set it to '%s%n%d%%'" in _errors(host)[-1], _errors(host)
     finally:
         host.close()
 
 
 @pytest.mark.parametrize("name", ["Vehicle", "Pavement"])
-def test_step_not_a_multiple_of_dt(fmu_paths, name):
+def test_step_not_a_multiple_of_dt(fmu_paths, name, error):
     host = Host(fmu_paths[name], name.lower()).start()
     try:
         host.step(1e-3, 3)
@@ -93,10 +156,12 @@ def test_step_not_a_multiple_of_dt(fmu_paths, name):
         with pytest.raises(FMICallException) as info:
             host.fmu.doStep(host.time, 1.5e-3)
         assert info.value.function == "fmi2DoStep"
-        assert info.value.status == FATAL        # the issue asks for fmi2Error (3)
+        assert info.value.status == error
         msg = _errors(host)[-1]
         assert "communication step 0.0015 s" in msg and "dt = 0.001 s" in msg, msg
+        assert _summaries(host)[-1].startswith(f"{name.lower()} FMU: fmi2DoStep failed: ")
         assert host.get(outs) == before          # nothing was integrated
+        host.fmu.terminate()
     finally:
         host.close()
 
@@ -105,14 +170,14 @@ def test_step_not_a_multiple_of_dt(fmu_paths, name):
     ("Vehicle", "w[2]", math.nan), ("Vehicle", "wdot[4]", -math.inf),
     ("Pavement", "F[3]", math.inf), ("Pavement", "vx[1]", math.nan),
 ])
-def test_non_finite_input(fmu_paths, name, var, value):
+def test_non_finite_input(fmu_paths, name, var, value, error):
     host = Host(fmu_paths[name], name.lower()).start()
     try:
         host.step(1e-3, 2)
         host.set({var: value})
         with pytest.raises(FMICallException) as info:
             host.fmu.doStep(host.time, 1e-3)
-        assert info.value.status == FATAL        # the issue asks for fmi2Error (3)
+        assert info.value.status == error
         msg = _errors(host)[-1]
         assert f"input {var} is not finite: {value!r}" in msg, msg
         assert "t = 0.002 s" in msg, msg
@@ -132,6 +197,7 @@ def test_off_plate_is_discarded_at_the_last_good_point(fmu_paths):
             host.fmu.doStep(host.time, 1e-3)
         assert info.value.function == "fmi2DoStep"
         assert info.value.status == DISCARD
+        assert _summaries(host) == []
         msg = host.messages("DISCARD")[-1]
         assert "tire 2 is off the plate" in msg and "(-0.5, 12.0) m" in msg, msg
         assert "t = 0.005 s" in msg, msg
@@ -142,11 +208,111 @@ def test_off_plate_is_discarded_at_the_last_good_point(fmu_paths):
         host.close()
 
 
-def test_communication_point_must_match_the_fmu_time(fmu_paths):
+def test_communication_point_must_match_the_fmu_time(fmu_paths, error):
     host = Host(fmu_paths["Vehicle"], "v").start()
     try:
-        with pytest.raises(FMICallException):
+        with pytest.raises(FMICallException) as info:
             host.fmu.doStep(0.5, 1e-3)
+        assert info.value.status == error
         assert "communication point 0.5 s does not match" in _errors(host)[-1]
+        host.step(1e-3)                          # the right point still works
+    finally:
+        host.close()
+
+
+def _state_blob(host):
+    state = host.fmu.getFMUstate()
+    try:
+        return host.fmu.serializeFMUstate(state)
+    finally:
+        host.fmu.freeFMUstate(state)
+
+
+def test_foreign_fmu_state_is_refused(fmu_paths, error):
+    pavement = Host(fmu_paths["Pavement"], "p").start()
+    vehicle = Host(fmu_paths["Vehicle"], "v").start()
+    try:
+        blob = _state_blob(pavement)
+        state = vehicle.fmu.deSerializeFMUstate(blob)
+        with pytest.raises(FMICallException) as info:
+            vehicle.fmu.setFMUstate(state)
+        assert info.value.function == "fmi2SetFMUstate"
+        assert info.value.status == error
+        assert "setFMUstate: not a vehicle state" in _errors(vehicle)[-1]
+        assert _summaries(vehicle) == ["vehicle FMU: fmi2SetFMUstate failed: foreign FMU state"]
+        vehicle.fmu.freeFMUstate(state)
+        vehicle.step(1e-3)                       # its own state is untouched
+    finally:
+        vehicle.close()
+        pavement.close()
+
+
+def test_genuine_internal_failure_stays_fatal(fmu_paths):
+    """A state of the right format and owner but without its content: a bug-like KeyError."""
+    host = Host(fmu_paths["Vehicle"], "v").start()
+    try:
+        broken = {"__dict__": [["format", "vrcosim-fmu-state/1"], ["owner", "vehicle"]]}
+        state = host.fmu.deSerializeFMUstate(json.dumps(broken).encode())
+        with pytest.raises(FMICallException) as info:
+            host.fmu.setFMUstate(state)
+        assert info.value.status == FATAL
+        assert _summaries(host) == []
+        fatal = _fatal_lines(host)
+        assert any("internal error in _set_fmu_state: KeyError" in m for m in fatal), fatal
+        assert any(m.startswith("Fatal py exception encountered") for m in fatal), fatal
+    finally:
+        host.fmu.freeInstance()                  # after fmi2Fatal only freeing is allowed
+        shutil.rmtree(host.unzipdir, ignore_errors=True)
+
+
+@pytest.mark.parametrize("logging_on, categories, delivered", [
+    (False, None, []),
+    (True, ["logStatusError"], ["logStatusError"]),
+    (True, ["vrcosimError"], ["vrcosimError"]),
+    (True, [], ["logStatusError", "vrcosimError"]),
+])
+def test_status_does_not_depend_on_debug_logging(fmu_paths, error, logging_on, categories,
+                                                 delivered):
+    """pythonfmu only logs what the host enabled; the shim still sees the marker."""
+    md = read_model_description(str(fmu_paths["Vehicle"]))
+    unzipdir = extract(str(fmu_paths["Vehicle"]))
+    log: list = []
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="v")
+    cb = _callbacks(log)
+    try:
+        fmu.instantiate(callbacks=cb, loggingOn=logging_on and categories is None)
+        if categories is not None:
+            fmu.setDebugLogging(logging_on, categories)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([next(v.valueReference for v in md.modelVariables if v.name == "m_b")],
+                    [-1.0])
+        with pytest.raises(FMICallException) as info:
+            fmu.exitInitializationMode()
+        assert info.value.status == error
+        if error == ERROR:
+            assert sorted({c for _, c, _ in log}) == delivered, log
+        fmu.reset()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 1e-3)
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def test_without_the_shim_the_same_failures_are_fatal(tmp_path):
+    paths = build_fmus(tmp_path, shim=False)
+    assert shim_status(paths["Vehicle"]).startswith("off")
+    host = _start(paths, "Vehicle", {"m_b": -1.0})
+    try:
+        with pytest.raises(FMICallException) as info:
+            host.fmu.exitInitializationMode()
+        assert info.value.status == FATAL
+        assert "m_b = -1.0: must be positive" in _errors(host)[0]
+        assert _summaries(host)        # the summary line is there all the same
     finally:
         host.close()
