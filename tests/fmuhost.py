@@ -102,7 +102,8 @@ def run_isolated(code: str, *args: str, stdin: str = "", cwd=None, extra_path=()
 
     ``-I -S``: no PYTHONPATH, no current directory, no user site and no ``.pth`` files (so
     neither an editable install of this project nor the repository is on the path); only
-    the interpreter's site-packages (numpy, fmpy) and ``extra_path`` (first) are added.
+    the interpreter's site-packages (numpy, fmpy) and ``extra_path`` (first) are added, and
+    a regular install of this project in site-packages is hidden by a meta-path finder.
     ``sys.argv[1:]`` of the child are ``args``.
     """
     import subprocess
@@ -114,7 +115,22 @@ def run_isolated(code: str, *args: str, stdin: str = "", cwd=None, extra_path=()
     paths = [str(p) for p in extra_path] + [str(Path(__file__).resolve().parent),
                                             sysconfig.get_paths()["purelib"],
                                             sysconfig.get_paths()["platlib"]]
-    prelude = f"import sys\nsys.path[:0] = {paths[:len(extra_path) + 1]!r}\n" \
-              f"sys.path += {paths[len(extra_path) + 1:]!r}\n"
+    site = paths[len(extra_path) + 1:]
+    # A regular (non-editable) install puts this project into the same site-packages as
+    # numpy; hide it there, as if it were not installed (a copy on ``extra_path`` stays
+    # importable -- the decoy tests rely on that).
+    prelude = (f"import sys\nsys.path[:0] = {paths[:len(extra_path) + 1]!r}\n"
+               f"sys.path += {site!r}\n"
+               "import importlib.machinery as _m\n"
+               "class _HideInstalledProject:\n"
+               "    @staticmethod\n"
+               "    def find_spec(name, path=None, target=None):\n"
+               "        if path is not None or name not in ('fmus', 'orchestrator'):\n"
+               "            return None\n"
+               f"        spec = _m.PathFinder.find_spec(name, [p for p in sys.path if p not in {site!r}])\n"
+               "        if spec is None:\n"
+               "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+               "        return spec\n"
+               "sys.meta_path.insert(0, _HideInstalledProject)\n")
     return subprocess.run([sys.executable, "-I", "-S", "-c", prelude + code, *args], input=stdin,
                           capture_output=True, text=True, cwd=cwd, timeout=timeout)
