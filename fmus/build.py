@@ -204,6 +204,10 @@ def compile_shim() -> tuple[bytes | None, str]:
         why = "off: no C compiler found ($CC, gcc, cc)"
         _warn_no_shim(why[5:])
         return None, why
+    if not SHIM_SOURCE.is_file():
+        why = f"off: the shim source {SHIM_SOURCE} is missing from this installation"
+        _warn_no_shim(why[5:])
+        return None, why
     source = SHIM_SOURCE.read_bytes()
     key = (tuple(cc), hashlib.sha256(source).hexdigest())
     if key not in _SHIM_CACHE:

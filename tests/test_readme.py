@@ -23,3 +23,19 @@ def test_ci_runs_the_second_command_verbatim():
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert quick_start_commands()[1] in ci
     assert "5" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_a_regular_install_carries_every_file_the_fmu_build_needs(tmp_path):
+    """Build a wheel and check that the data files (scenarios, shim source) are in it."""
+    import subprocess
+    import sys
+    import zipfile
+
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                           "-w", str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    wheel = next(tmp_path.glob("vrcosim-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for required in ("fmus/shim/fmi2_shim.c", "orchestrator/scenarios/paper.toml",
+                     "orchestrator/analysis/dynamics.py", "fmus/vehicle/roads.py", "fmus/build.py"):
+        assert required in names, required
