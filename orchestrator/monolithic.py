@@ -108,9 +108,8 @@ class MonolithicSolver:
         t = self.time(state.n)
         contact = vehicle.contact_points(self.vp, t)
         x, y, vx = contact
-        if not self.pavement.all_on_plate(x, y):
-            off = ~self.pavement.on_plate(x, y)
-            i = int(np.argmax(off))
+        i = self.pavement.first_off_plate(x, y)
+        if i is not None:
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), t)
         U, U_dot = state.pavement.q, state.pavement.v
         shapes = self.pavement.shapes_at(x, y)
@@ -127,21 +126,8 @@ class MonolithicSolver:
         return CoupledState(self.zhai.advance(state.vehicle, snap.a_vehicle),
                             self.zhai.advance(state.pavement, snap.a_pavement), X, state.n + 1)
 
-    def outputs(self, state: CoupledState, snap: Snapshot) -> dict:
-        """Return the FMU-named outputs of both units at the current state."""
-        q = state.vehicle.q
-        r, _ = vehicle.roughness(self.vp, snap.x)
-        wp, wp_dot = self.pavement.deflection(state.pavement.q, state.pavement.v,
-                                              self.probe, self._probe_speed)
-        return {
-            "vehicle": {"F": snap.tires.on_pavement, "x": snap.x, "y": snap.y, "vx": snap.vx,
-                        "z_b": q[0], "theta": q[1], "phi": q[2], "z_t": q[3:],
-                        "a_b": snap.a_vehicle[0], "r": r},
-            "pavement": {"w": snap.w, "wdot": snap.w_dot, "w_probe": wp[0], "wdot_probe": wp_dot[0]},
-        }
-
     def output_row(self, state: CoupledState, snap: Snapshot) -> np.ndarray:
-        """Return :meth:`outputs` as one vector in the order of ``results.column_names()``."""
+        """Return every output of both units as one vector, in ``results.column_names()`` order."""
         q = state.vehicle.q
         r, _ = vehicle.roughness(self.vp, snap.x)
         wp, wp_dot = self.pavement.deflection(state.pavement.q, state.pavement.v,

@@ -444,10 +444,17 @@ class PavementModel:
         slope = ((dsx @ U) * sy).sum(axis=1)
         return w, rate + vx * slope
 
-    def all_on_plate(self, x: np.ndarray, y: np.ndarray) -> bool:
-        """Return True if every point lies on the plate (fast path of :meth:`on_plate`)."""
+    def first_off_plate(self, x: np.ndarray, y: np.ndarray):
+        """Return the index of the first point off the plate, or None if all are on it.
+
+        Plain-float loop: called every step with four points, where it is cheaper than
+        the array expression of :meth:`on_plate`. NaN counts as off the plate.
+        """
         L, B = self.p.L, self.p.B
-        return all(0.0 <= xi <= L for xi in x.tolist()) and all(0.0 <= yi <= B for yi in y.tolist())
+        for i, (xi, yi) in enumerate(zip(x.tolist(), y.tolist())):
+            if not (0.0 <= xi <= L and 0.0 <= yi <= B):
+                return i
+        return None
 
     def on_plate(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Return a boolean mask of the points that lie on the plate."""

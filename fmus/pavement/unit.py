@@ -47,9 +47,8 @@ class PavementUnit(Unit):
     def check_on_plate(self) -> None:
         """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
         x, y = self.inputs["x"], self.inputs["y"]
-        if not self.model.all_on_plate(x, y):
-            off = ~self.model.on_plate(x, y)
-            i = int(np.argmax(off))
+        i = self.model.first_off_plate(x, y)
+        if i is not None:
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
 
     def shapes(self):
