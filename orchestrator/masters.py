@@ -159,12 +159,6 @@ class FMUUnit:
         """Return the value references of ``names``."""
         return [self.vr[n] for n in names]
 
-    def get(self, refs: list[int]) -> list[float]:
-        return self._call("fmi2GetReal", lambda: self.fmu.getReal(refs))
-
-    def set(self, refs: list[int], values: Sequence[float]) -> None:
-        self._call("fmi2SetReal", lambda: self.fmu.setReal(refs, list(values)))
-
     def do_step(self, t: float, h: float) -> None:
         self.time = t
         status = self._raw_do_step(self.fmu.component, c_double(t), c_double(h), 1)
@@ -289,6 +283,9 @@ class CoSimulation:
         self.levels = exchange_order({n: u.md for n, u in units.items()}, self.connections)
         self.ordered = [_batches(units, level) for level in self.levels]
         self.all_at_once = _batches(units, self.connections)
+        #: (unit, transfers into it) in the order the Gauss-Seidel master steps them
+        self.sequence = [(units[name], [t for t in self.all_at_once if t.dst is units[name]])
+                         for name in unit_order(self.levels, list(units))]
         self.columns = list(columns)
         self._record_plan = []
         positions = {}
@@ -368,8 +365,8 @@ def _fixed_point(cosim: CoSimulation, tolerance: float, max_iterations: int) -> 
     for k in range(1, max_iterations + 1):
         cosim.set_interface(previous)
         current = cosim.interface_values()
-        scale = np.maximum(np.abs(current), 1e-300)
-        if np.all(np.abs(current - previous) <= tolerance * np.maximum(scale, np.abs(current).max() * 1e-12)):
+        scale = np.maximum(np.abs(current), max(np.abs(current).max() * 1e-12, 1e-300))
+        if np.all(np.abs(current - previous) <= tolerance * scale):
             return k
         previous = current
     return max_iterations + 1
@@ -458,12 +455,10 @@ def _step_lagged(cosim: CoSimulation, t: float, h: float, sim) -> None:
 
 
 def _step_gauss_seidel(cosim: CoSimulation, t: float, h: float, sim) -> None:
-    order = unit_order(cosim.levels, list(cosim.units))
-    for name in order:
-        for transfer in cosim.all_at_once:
-            if transfer.dst is cosim.units[name]:
-                transfer.run()
-        cosim.units[name].do_step(t, h)
+    for unit, incoming in cosim.sequence:
+        for transfer in incoming:
+            transfer.run()
+        unit.do_step(t, h)
     # outputs at the new point come from the newest inputs: refresh before recording
     cosim.exchange_ordered()
 
