@@ -23,6 +23,7 @@ import time
 from fmus.pavement.unit import PavementUnit
 from fmus.vehicle.unit import VehicleUnit
 from orchestrator.fmu_cache import fmu_paths
+from orchestrator.inprocess import exchange
 from orchestrator.masters import run_master
 from orchestrator.monolithic import run_monolithic
 from orchestrator.scenario import load_scenario
@@ -36,13 +37,7 @@ def units_in_process(sc, seconds):
     vehicle, pavement = VehicleUnit(sc.vehicle), PavementUnit(sc.pavement)
     h = sc.simulation.communication_step
     for n in range(int(round(seconds / h)) + 1):
-        out_v = vehicle.outputs()
-        for name in ("x", "y", "vx"):
-            pavement.inputs[name][:] = out_v[name]
-        out_p = pavement.outputs()
-        vehicle.inputs["w"][:] = out_p["w"]
-        vehicle.inputs["wdot"][:] = out_p["wdot"]
-        pavement.inputs["F"][:] = vehicle.outputs()["F"]
+        exchange(vehicle, pavement)
         vehicle.do_step(h)
         pavement.do_step(h)
 

@@ -9,21 +9,9 @@ from fmus.pavement.unit import PavementUnit
 from fmus.unit import NonFiniteInputError, OffPlateError, StepSizeError
 from fmus.vehicle.model import VehicleParams
 from fmus.vehicle.unit import VehicleUnit
+from orchestrator.inprocess import exchange
 from orchestrator.monolithic import run_monolithic
 from orchestrator.results import Recorder, column_names
-
-
-def exchange(vehicle, pavement):
-    """Positions -> deflections -> tire forces, as MODEL.md's dependency order."""
-    out_v = vehicle.outputs()
-    for name in ("x", "y", "vx"):
-        pavement.inputs[name][:] = out_v[name]
-    out_p = pavement.outputs()
-    vehicle.inputs["w"][:] = out_p["w"]
-    vehicle.inputs["wdot"][:] = out_p["wdot"]
-    out_v = vehicle.outputs()
-    pavement.inputs["F"][:] = out_v["F"]
-    return out_v, out_p
 
 
 def test_units_in_dependency_order_reproduce_monolithic_bit_for_bit():
