@@ -123,16 +123,6 @@ class Checker:
         if not ok:
             self._add(field, value, message)
 
-    def raise_if_any(self, owner: str) -> None:
-        """Raise :class:`ParameterError` if any problem was collected."""
-        if self.problems:
-            raise ParameterError(owner, self.problems)
-
-
-def field_names(cls: type) -> tuple[str, ...]:
-    """Return the dataclass field names of ``cls``."""
-    return tuple(f.name for f in dataclasses.fields(cls))
-
 
 class ParamsMixin:
     """``validated()`` and ``replace()`` for the frozen parameter dataclasses.

@@ -106,9 +106,8 @@ def _verdict(ok: Optional[bool], partly: bool = False) -> str:
 def study_modes(fig_dir: Path) -> tuple[dict, list[dict]]:
     sc = load_scenario()
     report = modes_report(sc.vehicle, sc.pavement)
-    ours = report["vehicle"]
-    order = [0, 1, 2, 3, 4, 5, 6]      # ascending: roll, pitch, bounce, wheel hops
-    rel = [abs(ours[i] - CHAPTER_VEHICLE_HZ[i]) / CHAPTER_VEHICLE_HZ[i] for i in order]
+    ours = report["vehicle"]          # ascending: roll, pitch, bounce, wheel hops
+    rel = [abs(o - c) / c for o, c in zip(ours, CHAPTER_VEHICLE_HZ)]
     road = report["pavement"]
     claims = [
         {"claim": "Vehicle natural frequencies (roll, pitch, bounce, wheel hop) [Hz]",
@@ -142,7 +141,7 @@ def _analyse_signal(t, x, fs, period, transient):
     scale = np.array([max(np.std(xx), 1e-300), max(np.std(v), 1e-300)])
     try:
         wolf = dynamics.largest_lyapunov_wolf(xx, fs, embedding_dim=3, delay=max(1, int(0.25 * period * fs / 4)))
-    except Exception as err:  # too short in quick mode
+    except Exception:  # too short in quick mode
         wolf = math.nan
     peaks, _ = dynamics.spectral_peaks(f, P, n=6, fmax=min(40.0, fs / 2))
     return {"t": tt, "x": xx, "v": v, "f": f, "P": P, "poincare": (pk, vk), "wolf": float(wolf),

@@ -112,9 +112,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, master: Optional[str] = None
         "scenario": scenario.as_dict(), "scenario_name": scenario.name,
         "scenario_source": scenario.source, "master": name, "package": "vrcosim",
         "version": __version__, "rows": len(recorder), "wall_time_s": wall,
-        "stopped": recorder.stopped, "units": units, "summary": stats, **recorder.info,
+        "stopped": recorder.stopped, "units": units, "summary": stats,
+        **{k: v for k, v in recorder.info.items() if k != "master"},
     }
-    sidecar["master"] = name
     files["json"] = write_json(out_dir / "results.json", sidecar)
     text = format_summary(stats, units, MAIN_SIGNALS + ["vehicle.z_b", "pavement.wdot_probe"])
     header = (f"scenario {scenario.name} ({scenario.source}), master {name}, "

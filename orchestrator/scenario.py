@@ -144,13 +144,13 @@ def _section_values(section: str, raw: dict, problems: list[Problem]) -> dict[st
     """Turn TOML keys (``m_t = [...]`` or ``"m_t[1]" = 190``) into dataclass fields."""
     cls = SECTIONS[section]
     defaults = cls()
+    fields = {f.name for f in dataclasses.fields(cls)}
     values: dict[str, Any] = {}
     for key, value in raw.items():
         base, index = key, None
         if key.endswith("]") and "[" in key:
             base, idx = key[:-1].split("[", 1)
             index = int(idx) if idx.isdigit() else -1
-        fields = {f.name for f in dataclasses.fields(cls)}
         if base not in fields:
             problems.append(Problem(f"{section}.{key}", value, "is not a known parameter"))
             continue

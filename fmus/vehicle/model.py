@@ -256,7 +256,7 @@ def roughness(p: VehicleParams, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``dr/dx`` (-).
     """
     if p.roughness == "iso8608":
-        return p.road.evaluate(x, TRACK[:len(x)] if len(x) == N_WHEELS else 0)
+        return p.road.evaluate(x, TRACK if len(x) == N_WHEELS else 0)
     k = 2.0 * math.pi / p.L0
     phase = k * np.asarray(x, dtype=float)
     return p.B0 * np.sin(phase), (p.B0 * k) * np.cos(phase)
