@@ -172,10 +172,10 @@ def build_fmu(name: str, out_dir: str | Path, guid: uuid.UUID | None = None,
     saved_path = list(sys.path)
     try:
         shutil.copytree(PACKAGE_DIR, stage / package, ignore=_bundle_ignore)
-        if name == "Pavement":   # the compiled step kernel, used with VRCOSIM_KERNEL=c
-            from .kernel import ship
+        # the compiled step kernels (one library for both units), used with VRCOSIM_KERNEL=c
+        from .kernel import ship
 
-            ship(stage / package)
+        ship(stage / package)
         (stage / package / CONFIGURATION_FILE).write_text(
             configuration_text(axles, 2 * axles if loads is None else loads))
         script = stage / f"{script_name}.py"

@@ -54,6 +54,10 @@ ENV = "VRCOSIM_KERNEL"
 CHOICES = ("numpy", "c")
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pavement_kernel.c"
+#: every C source compiled into the one kernel library (each unit's step and the coupled
+#: step of the monolithic solver), and the headers they share; all of them make its hash
+SOURCES = tuple(sorted(HERE.glob("*.c")))
+HEADERS = tuple(sorted(HERE.glob("*.h")))
 #: portable baseline (no -march); no fused multiply-add, so element-wise terms are numpy's
 FLAGS = ("-O3", "-std=c99", "-ffp-contract=off", "-fPIC", "-shared")
 #: ISA variant -> compiler flags. "baseline" runs on every x86-64; "avx2" (AVX2 and fused
@@ -81,12 +85,22 @@ _REPORT = "not loaded"   # where it came from, or why there is none
 _WARNED = False
 
 
-_SOURCE_DIGEST = hashlib.sha256(SOURCE.read_bytes()).hexdigest() if SOURCE.is_file() else "missing"
+def _digest() -> str:
+    if not SOURCES:
+        return "missing"
+    digest = hashlib.sha256()
+    for path in SOURCES + HEADERS:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+_SOURCE_DIGEST = _digest()
 
 
 def source_hash() -> str:
-    """sha256 of ``pavement_kernel.c`` (hex), read when this module was imported (an FMU
-    host may delete the unzipped copy while the module stays imported)."""
+    """sha256 (hex) over every source and header of the kernel (:data:`SOURCES`,
+    :data:`HEADERS`), read when this module was imported (an FMU host may delete the
+    unzipped copy while the module stays imported)."""
     return _SOURCE_DIGEST
 
 
@@ -148,8 +162,12 @@ def _find_compiler():
     return cc, (build.compiler_identity() if cc else "none")
 
 
+def _source_names() -> str:
+    return ", ".join(path.name for path in SOURCES)
+
+
 def compile_library(out: Path | None = None, isa: str = "baseline") -> tuple[Path | None, str]:
-    """Compile ``pavement_kernel.c`` for ISA variant ``isa`` (cached); return ``(path, status)``.
+    """Compile every file of :data:`SOURCES` into one library for ISA variant ``isa`` (cached); return ``(path, status)``.
 
     ``path`` is None and ``status`` says why when there is no compiler or it fails.
     ``out`` forces the destination (no cache lookup).
@@ -170,14 +188,14 @@ def compile_library(out: Path | None = None, isa: str = "baseline") -> tuple[Pat
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
     try:
-        run = subprocess.run([*cc, *flags, "-o", tmp, str(SOURCE)], capture_output=True,
-                             text=True, timeout=120)
+        run = subprocess.run([*cc, *flags, "-o", tmp, *map(str, SOURCES), "-lm"],
+                             capture_output=True, text=True, timeout=120)
         if run.returncode != 0:
             detail = " | ".join((run.stderr or run.stdout).strip().splitlines()[-3:])
-            return None, f"compiling {SOURCE.name} with {cc[0]} failed: {detail}"
+            return None, f"compiling {_source_names()} with {cc[0]} failed: {detail}"
         os.replace(tmp, target)   # atomic: concurrent processes see a whole library
     except (OSError, subprocess.SubprocessError) as err:
-        return None, f"compiling {SOURCE.name} failed: {type(err).__name__}: {err}"
+        return None, f"compiling {_source_names()} failed: {type(err).__name__}: {err}"
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -491,7 +509,7 @@ def ship(package_dir: Path) -> str:
         text = f"off: {failures[0]}\n"
     else:
         cc, identity = _find_compiler()
-        text = (f"on: {SOURCE.name} compiled with {identity} for {', '.join(built)}\n"
+        text = (f"on: {_source_names()} compiled with {identity} for {', '.join(built)}\n"
                 f"sha256={source_hash()}\n"
                 + "".join(f"flags.{isa}={' '.join(VARIANTS[isa])}\n" for isa in built))
     (folder / PREBUILT_RECORD.name).write_text(text)
