@@ -477,19 +477,23 @@ def libcosim_available() -> Optional[str]:
     return None
 
 
-def libcosim_run(ssp: Path, stop_time: float, outputs: dict):
+def libcosim_run(ssp: Path, stop_time: float, outputs: Optional[dict]):
     """Run the SSP in libcosim at 1 ms to ``stop_time``; time the stepping.
 
     ``outputs`` is ``{instance: [output names]}``. Returns CPU us/step, wall us/step and
-    ``{"instance.name": value}`` at the stop time (libcosim's last-value observer). The
-    first step (libcosim initialises the slaves there) is taken before the clock starts.
+    ``{"instance.name": value}`` at the stop time (libcosim's last-value observer, which
+    reads every variable of every slave after each step, as our masters record every
+    output). ``outputs=None``: no observer (libcosim then reads only the connected
+    outputs), values ``{}``. The first step (libcosim initialises the slaves there) is
+    taken before the clock starts.
     """
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
 
     ex = CosimExecution.from_ssp_file(str(ssp), int(round(STEP * NS)))
-    last = CosimObserver.create_last_value()
-    ex.add_observer(last)
+    if outputs is not None:
+        last = CosimObserver.create_last_value()
+        ex.add_observer(last)
     steps = int(round(stop_time / STEP))
     if not ex.step(1):
         raise RuntimeError("libcosim: the first step failed")
@@ -499,7 +503,7 @@ def libcosim_run(ssp: Path, stop_time: float, outputs: dict):
     if not ok or ex.status().current_time != steps * int(round(STEP * NS)):
         raise RuntimeError(f"libcosim stopped at {ex.status().current_time} ns")
     values = {}
-    for inst, names in outputs.items():
+    for inst, names in (outputs or {}).items():
         i = ex.slave_index_from_instance_name(inst)
         vr = {v.name.decode(): v.reference for v in ex.slave_variables(i)}
         got = last.last_real_values(i, [vr[n] for n in names])
@@ -658,6 +662,9 @@ def plan(args, paths, workdir: Path, kernels: list) -> tuple[list, dict]:
                 jobs.append(Job(("libcosim", "10x10 full", "our jacobi-lagged", k),
                                 _with_kernel(k, lagged)))
                 jobs.append(Job(("libcosim", "10x10 full", "libcosim", k), _with_kernel(k, cosim)))
+                jobs.append(Job(("libcosim", "10x10 full", "libcosim (no observer)", k),
+                                _with_kernel(k, lambda: libcosim_run(ssp, sc.simulation.stop_time,
+                                                                     None)[:2])))
     return jobs, context
 
 
@@ -744,7 +751,9 @@ def report(res: dict, context: dict, machine: dict, load_after: str, args, elaps
             rows.append([k, "libcosim (simulate_until)", fmt_us(theirs.min), fmt_us(theirs.median),
                          fmt_us(min(theirs.wall)), "1.00",
                          f"{context.get('diff', {}).get(k, float('nan')):.1e}"])
-            ours = [("our jacobi-lagged (same blocks)",
+            ours = [("libcosim without observer (connected outputs only)",
+                     res.get(("libcosim", "10x10 full", "libcosim (no observer)", k)))]
+            ours += [("our jacobi-lagged (same blocks)",
                      res.get(("libcosim", "10x10 full", "our jacobi-lagged", k)))]
             ours += [(f"our {p} (default section)", res.get(("default", "10x10 full", p, k)))
                      for c, p in pairs("default") if not p.startswith("monolithic")]
