@@ -27,6 +27,7 @@ numpy/kernel order alternating between blocks; min and median over the blocks.
 ``OPENBLAS_NUM_THREADS=1`` is set before numpy is imported.
 
     python benchmarks/bench_speed.py [--seconds 2] [--repeat 7] [--quick] [--out FILE.md]
+        [--sections default coupling floor libcosim] [--sizes 10x10 ...] [--masters jacobi ...]
 """
 from __future__ import annotations
 
@@ -562,6 +563,8 @@ def targets(res: dict) -> list:
     check("monolithic ≤ 20 µs/step, run loop with output rows, kernel", loop, 20.0)
     check("FMU jacobi / monolithic (run loop) ≤ 3, kernel",
           jac / loop if jac and loop else None, 3.0, unit="×")
+    check("FMU jacobi / monolithic (bare step) ≤ 3, kernel",
+          jac / bare if jac and bare else None, 3.0, unit="×")
     check('"self" 100x30 monolithic ≤ 30 µs/step, kernel',
           get("coupling", "100x30 self", "monolithic (run loop)", "kernel"), 30.0)
     for size in SIZES:
@@ -710,7 +713,7 @@ def report(res: dict, context: dict, machine: dict, load_after: str, args, elaps
     for section in ("default", "coupling"):
         for case, path in pairs(section):
             n, k = res.get((section, case, path, "numpy")), res.get((section, case, path, "kernel"))
-            rows.append([case, path,
+            rows.append([section, case, path,
                          fmt_us(n.min) if n else "-", fmt_us(n.median) if n else "-",
                          fmt_us(k.min) if k else "-", fmt_us(k.median) if k else "-",
                          fmt_ratio(n.min / k.min) if n and k else "-",
@@ -718,7 +721,7 @@ def report(res: dict, context: dict, machine: dict, load_after: str, args, elaps
                          k.note if k else "-"])
     if rows:
         out += ["### Default scenario and coupling sizes", "",
-                markdown_table(["case", "path", "numpy min", "numpy med", "kernel min",
+                markdown_table(["section", "case", "path", "numpy min", "numpy med", "kernel min",
                                 "kernel med", "numpy/kernel", "× real time (numpy / kernel)",
                                 "kernel column ran"],
                                rows), ""]
@@ -782,8 +785,8 @@ def parse_args(argv=None):
     parser.add_argument("--repeat", type=int, default=None,
                         help="interleaved blocks (default 7, --quick 3)")
     parser.add_argument("--quick", action="store_true",
-                        help="a subset: sizes 10x10 and 100x30, masters jacobi and "
-                             "jacobi-lagged, kernel column only for libcosim")
+                        help="a subset (< 2 min): 0.3 s, 3 blocks, masters jacobi and "
+                             "jacobi-lagged only, libcosim with the kernel only")
     parser.add_argument("--sections", nargs="*", default=["default", "coupling", "floor", "libcosim"],
                         choices=["default", "coupling", "floor", "libcosim"])
     parser.add_argument("--sizes", nargs="*", default=None, choices=list(SIZES))
@@ -798,7 +801,7 @@ def parse_args(argv=None):
     if args.repeat is None:
         args.repeat = 3 if args.quick else 7
     if args.sizes is None:
-        args.sizes = ["10x10", "100x30"] if args.quick else list(SIZES)
+        args.sizes = list(SIZES)
     if args.masters is None:
         args.masters = fmu_masters()
         if args.quick:

@@ -33,21 +33,22 @@ def bench():
 
 def test_smallest_configuration_runs(bench, fmu_paths, tmp_path, capsys):
     out = tmp_path / "speed.md"
-    text = bench.main(["--quick", "--seconds", "0.02", "--repeat", "1", "--out", str(out)],
+    text = bench.main(["--quick", "--seconds", "0.02", "--repeat", "1", "--sizes", "10x10",
+                       "100x30", "--out", str(out)],
                       fmu_paths=fmu_paths)
     assert out.read_text() == text + "\n"
     assert text in capsys.readouterr().out
     for heading in ("### Default scenario and coupling sizes", "### FMI floor", "### Targets"):
         assert heading in text
-    for row in ("| 10x10 full | monolithic (bare step) |", "| 10x10 full | jacobi |",
-                "| 100x30 self | monolithic (run loop) |", "| fmpy getReal/setReal |",
+    for row in ("| default | 10x10 full | monolithic (bare step) |", "| default | 10x10 full | jacobi |",
+                "| coupling | 100x30 self | monolithic (run loop) |", "| fmpy getReal/setReal |",
                 "| preallocated ctypes |"):
         assert row in text
     # every row of the main table has a number in each timing cell
     for line in text.splitlines():
-        if line.startswith("| 10x10 full | monolithic"):
+        if re.match(r"\| (default|coupling) \| ", line):
             cells = [c.strip() for c in line.strip("|").split("|")]
-            assert all(re.fullmatch(r"\d+(\.\d)?", c) for c in cells[2:6]), line
+            assert all(re.fullmatch(r"\d+(\.\d)?", c) for c in cells[3:7]), line
     if bench.libcosim_available() is None:
         lib = [line for line in text.splitlines() if "| libcosim (simulate_until) |" in line]
         assert len(lib) == 1
@@ -168,6 +169,7 @@ def test_targets(bench):
     assert rows["monolithic ≤ 20 µs/step (≥ 50× real time), bare step, kernel"] == \
         ("25.0 µs/step", "**no**")
     assert rows["FMU jacobi / monolithic (run loop) ≤ 3, kernel"] == ("4.00×", "**no**")
+    assert rows["FMU jacobi / monolithic (bare step) ≤ 3, kernel"] == ("1.60×", "yes")
     assert rows['"full" 10x10: kernel not slower than numpy (numpy/kernel ≥ 1)'] == \
         ("0.90×", "**no**")
     assert rows['"full" 20x20: kernel not slower than numpy (numpy/kernel ≥ 1)'] == \
