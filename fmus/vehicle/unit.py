@@ -6,6 +6,7 @@ from typing import Any
 import numpy as np
 
 from ..integrators import QuickDirect, SecondOrderState
+from ..kernel.vehicle import vehicle_kernel
 from ..unit import LazyOutputs, Unit
 from . import model
 from .model import VehicleParams
@@ -42,6 +43,10 @@ class VehicleUnit(Unit):
         self.state = QuickDirect.initial_state(zeros, zeros)
         self._contact_key, self._contact = None, None
         self._force_key, self._forces = None, None
+        #: the compiled step (fmus/kernel/vehicle.py) if $VRCOSIM_KERNEL=c and it loads,
+        #: else None; kernel_path says which one steps this unit ("c" or "numpy")
+        self.kernel, self.kernel_path = vehicle_kernel(self.p, self.zhai, self.t0)
+        self._kernel_key, self._kernel_out = None, None
 
     def _contact_points(self):
         if self._contact_key != self.n:
@@ -59,7 +64,19 @@ class VehicleUnit(Unit):
             self._force_key = key
         return self._forces
 
+    def _kernel_outputs(self, forces: bool) -> dict[str, Any]:
+        """The forces and kinematics groups from the compiled kernel (cached)."""
+        key = (self.n, forces, self.inputs["w"].tobytes(), self.inputs["wdot"].tobytes())
+        if key != self._kernel_key:
+            s = self.state
+            self._kernel_out = self.kernel.outputs(self.n, s.q, s.v, self.inputs["w"],
+                                                   self.inputs["wdot"], forces)
+            self._kernel_key = key
+        return self._kernel_out
+
     def _output_group(self, group: str) -> dict[str, Any]:
+        if self.kernel is not None and group != "state":
+            return self._kernel_outputs(group == "forces")
         if group == "kinematics":
             x, y, vx = self._contact_points()
             return {"x": x, "y": y, "vx": vx, "r": model.roughness(self.p, x)[0]}
@@ -87,8 +104,23 @@ class VehicleUnit(Unit):
         return LazyOutputs(self.OUTPUT_GROUPS, self._output_group)
 
     def _step_once(self) -> None:
+        if self.kernel is not None:
+            self._step_once_kernel()
+            return
         a, _ = self._accelerations()
         self.state = self.zhai.advance(self.state, a)
+        self.n += 1
+
+    def _step_once_kernel(self) -> None:
+        """:meth:`_step_once` in C (the same step to rounding, fmus/kernel/vehicle.py)."""
+        s = self.state
+        w, w_dot = self.inputs["w"], self.inputs["wdot"]
+        if not (w.flags.c_contiguous and w.dtype == np.float64):
+            w = self.inputs["w"] = np.ascontiguousarray(w, dtype=float)
+        if not (w_dot.flags.c_contiguous and w_dot.dtype == np.float64):
+            w_dot = self.inputs["wdot"] = np.ascontiguousarray(w_dot, dtype=float)
+        q, v, a = self.kernel.step(self.n, s.q, s.v, s.a_prev, w, w_dot)
+        self.state = SecondOrderState(q, v, a, s.n + 1)
         self.n += 1
 
     def get_state(self) -> dict[str, Any]:
@@ -104,4 +136,4 @@ class VehicleUnit(Unit):
                                       np.array(state["v"], dtype=float, copy=True),
                                       np.array(state["a_prev"], dtype=float, copy=True),
                                       int(state["steps"]))
-        self._contact_key = self._force_key = None
+        self._contact_key = self._force_key = self._kernel_key = None

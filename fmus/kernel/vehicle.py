@@ -1,0 +1,193 @@
+"""Compiled step of the vehicle (``vehicle_kernel.c``), called through ctypes.
+
+The pure-numpy model (:mod:`fmus.vehicle.model`) is the reference definition and the
+default; like the pavement's kernel (:mod:`fmus.kernel`) this one is **opt-in** with
+``VRCOSIM_KERNEL=c`` and lives in the same library (:func:`fmus.kernel.load_library`).
+Every configuration of the vehicle is covered: 2...6 axles, "sine" and "iso8608"
+roughness, nonlinear on/off, ``static_load``, ``tire_liftoff``. When the library is not
+available the vehicle steps with numpy and one warning is issued per process.
+
+The kernel's 3 x n lever-arm products are plain sums while numpy's go through BLAS, so
+results agree with numpy to rounding (<= 1e-12 relative, tests/test_vehicle_kernel.py),
+not bit for bit. The vehicle unit and the monolithic solver call the same C functions,
+so co-simulation at h = dt and the monolithic solution stay equal bit for bit.
+"""
+from __future__ import annotations
+
+import ctypes
+import warnings
+
+import numpy as np
+
+from . import load_library, requested
+
+__all__ = ["VehicleKernel", "vehicle_kernel", "VehModel", "MAX_WHEELS", "KERNEL_VERSION"]
+
+#: the largest number of wheels the C code holds on its stack (VEH_MAX_WHEELS)
+MAX_WHEELS = 12
+#: VEH_KERNEL_VERSION of vehicle_kernel.h
+KERNEL_VERSION = 1
+
+_WARNED = False
+_P = ctypes.c_void_p
+
+
+class VehModel(ctypes.Structure):
+    """Mirror of ``veh_model`` in vehicle_kernel.h (same field order)."""
+
+    _fields_ = [(name, ctypes.c_long) for name in
+                ("n_wheels", "n_dof", "iso8608", "n_harmonics", "static_load", "tire_liftoff")] + \
+        [(name, ctypes.c_double) for name in
+         ("x0", "v", "y0", "B0", "k_road", "beta1", "beta2", "beta3", "beta4", "exponent",
+          "t0", "h", "half_h2", "cq_now", "cq_prev", "cv_now", "cv_prev")] + \
+        [(name, ctypes.c_void_p) for name in
+         ("k_s", "c_s", "k_t", "c_t", "a", "b", "x_behind", "y_offset", "static_loads", "mass",
+          "road_k", "road_phase", "road_amp", "road_ak")]
+
+
+def _declare(lib) -> None:
+    """Set the argtypes and restypes of the vehicle's functions (once per library)."""
+    if getattr(lib, "_veh_declared", False):
+        return
+    lib.veh_kernel_version.restype = ctypes.c_int
+    lib.veh_kernel_version.argtypes = []
+    lib.veh_steps.restype = ctypes.c_int
+    lib.veh_steps.argtypes = [_P, ctypes.c_long, ctypes.c_long, _P, _P, _P, _P, _P]
+    lib.veh_step.restype = ctypes.c_int
+    lib.veh_step.argtypes = [_P, ctypes.c_long] + [_P] * 8
+    lib.veh_outputs.restype = None
+    lib.veh_outputs.argtypes = [_P, ctypes.c_long] + [_P] * 10
+    lib.veh_forces.restype = None
+    lib.veh_forces.argtypes = [_P] * 9
+    lib.veh_contact.restype = None
+    lib.veh_contact.argtypes = [_P, ctypes.c_double, _P, _P, _P]
+    lib._veh_declared = True
+
+
+class VehicleKernel:
+    """The C step of one vehicle (the twin of :class:`~fmus.vehicle.unit.VehicleUnit`'s
+    numpy step).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        Effective parameters (:meth:`~fmus.vehicle.model.VehicleParams.effective`); its
+        per-wheel arrays are copied into arrays held by this object.
+    zhai : QuickDirect
+        Gives the step and the quick-direct coefficients.
+    library : ctypes.CDLL
+        From :func:`fmus.kernel.load_library`.
+    t0 : float
+        Start time of the unit, s (``t = t0 + n dt``).
+    """
+
+    def __init__(self, params, zhai, library, t0: float = 0.0):
+        p = params
+        if p.n_wheels > MAX_WHEELS:
+            raise ValueError(f"the vehicle kernel holds at most {MAX_WHEELS} wheels, got "
+                             f"`axles` = {p.axles}")
+        if library.veh_kernel_version() != KERNEL_VERSION:
+            raise ValueError(f"vehicle kernel version {library.veh_kernel_version()} != "
+                             f"{KERNEL_VERSION}")
+        _declare(library)
+        self.lib = library
+        self.n_wheels, self.n_dof = p.n_wheels, p.n_dof
+        self._keep = []
+        arr = p.arrays
+        s = self.struct = VehModel()
+        s.n_wheels, s.n_dof = p.n_wheels, p.n_dof
+        s.static_load, s.tire_liftoff = int(bool(p.static_load)), int(bool(p.tire_liftoff))
+        s.x0, s.v, s.y0 = float(p.x0), float(p.v), float(p.y0)
+        s.B0, s.k_road = float(p.B0), 2.0 * np.pi / p.L0
+        s.beta1, s.beta2, s.beta3, s.beta4 = p.beta1, p.beta2, p.beta3, p.beta4
+        s.exponent = p.damper_exponent
+        s.t0 = float(t0)
+        s.h, s.half_h2 = zhai.dt, zhai._half_h2
+        s.cq_now, s.cq_prev, s.cv_now, s.cv_prev = zhai._cq_now, zhai._cq_prev, zhai._cv_now, zhai._cv_prev
+        for name in ("k_s", "c_s", "k_t", "c_t", "a", "b", "x_behind", "y_offset", "mass"):
+            setattr(s, name, self._hold(getattr(arr, name)))
+        static = p.arrays_static if (p.static_load or p.tire_liftoff) else np.zeros(p.n_wheels)
+        s.static_loads = self._hold(static)
+        if p.roughness == "iso8608":
+            road = p.road
+            side = np.array(arr.side, dtype=np.intp)
+            s.iso8608, s.n_harmonics = 1, road.n.shape[1]
+            s.road_k, s.road_phase = self._hold(road._k[side]), self._hold(road.phase[side])
+            s.road_amp, s.road_ak = self._hold(road.amplitude[side]), self._hold(road._ak[side])
+        else:
+            s.iso8608, s.n_harmonics = 0, 0
+        self.pointer = ctypes.addressof(s)
+        # output buffers of outputs(), reused
+        self._out = np.zeros(5 * p.n_wheels + 1)
+
+    def _hold(self, array) -> int:
+        array = np.ascontiguousarray(array, dtype=float)
+        self._keep.append(array)
+        return array.ctypes.data
+
+    def steps(self, k: int, n: int, q: np.ndarray, v: np.ndarray, a_prev: np.ndarray,
+              w: np.ndarray, w_dot: np.ndarray) -> None:
+        """Take ``k`` internal steps from step ``n``, inputs held, IN PLACE on ``q``, ``v``,
+        ``a_prev`` (shape (n_dof,), C-contiguous float64; ``w``, ``w_dot`` (n_wheels,))."""
+        self.lib.veh_steps(self.pointer, k, n, q.ctypes.data, v.ctypes.data, a_prev.ctypes.data,
+                           w.ctypes.data, w_dot.ctypes.data)
+
+    def step(self, n: int, q, v, a_prev, w, w_dot):
+        """One internal step from step ``n``; return new arrays ``(q, v, a)`` at step
+        ``n + 1`` (``a``: the acceleration at step ``n``, the next ``a_prev``)."""
+        block = np.empty((3, self.n_dof))
+        base, size = block.ctypes.data, 8 * self.n_dof
+        self.lib.veh_step(self.pointer, n, q.ctypes.data, v.ctypes.data, a_prev.ctypes.data,
+                          w.ctypes.data, w_dot.ctypes.data, base, base + size, base + 2 * size)
+        return block[0], block[1], block[2]
+
+    def outputs(self, n: int, q, v, w, w_dot, forces: bool = True) -> dict:
+        """The outputs of the "forces" (if ``forces``) and "kinematics" groups at step ``n``:
+        ``F`` (n_wheels,), ``a_b`` (float), ``x``, ``y``, ``vx``, ``r`` (n_wheels,); new
+        arrays."""
+        nw = self.n_wheels
+        out = np.empty(5 * nw + 1)
+        base, size = out.ctypes.data, 8 * nw
+        F = base + 4 * size + 8 if forces else None
+        self.lib.veh_outputs(self.pointer, n, q.ctypes.data, v.ctypes.data, w.ctypes.data,
+                             w_dot.ctypes.data, F, base + 4 * size, base, base + size,
+                             base + 2 * size, base + 3 * size)
+        x, y, vx, r = out[:nw], out[nw:2 * nw], out[2 * nw:3 * nw], out[3 * nw:4 * nw]
+        values = {"x": x, "y": y, "vx": vx, "r": r}
+        if forces:
+            values["F"] = out[4 * nw + 1:]
+            values["a_b"] = float(out[4 * nw])
+        return values
+
+
+def _warn_once(why: str) -> None:
+    global _WARNED
+    if not _WARNED:
+        _WARNED = True
+        warnings.warn(f"the compiled vehicle kernel is not used ({why}); stepping with numpy",
+                      RuntimeWarning, stacklevel=3)
+
+
+def vehicle_kernel(params, zhai, t0: float = 0.0):
+    """Return ``(kernel, path)``: a :class:`VehicleKernel` and ``"c"`` if
+    ``$VRCOSIM_KERNEL`` asks for it and the library loads, else ``(None, "numpy")``
+    (with one warning per process when ``c`` was asked for but is unavailable, or the
+    variable's value is not understood)."""
+    from . import kernel_report
+
+    try:
+        choice = requested()
+    except ValueError as err:
+        _warn_once(str(err))
+        return None, "numpy"
+    if choice == "numpy":
+        return None, "numpy"
+    lib = load_library()
+    if lib is None:
+        _warn_once(kernel_report())
+        return None, "numpy"
+    try:
+        return VehicleKernel(params, zhai, lib, t0), "c"
+    except (ValueError, AttributeError) as err:   # a configuration or library it lacks
+        _warn_once(str(err))
+        return None, "numpy"

@@ -1,0 +1,60 @@
+/* The vehicle's step (fmus/vehicle/model.py, fmus/vehicle/unit.py) in C: see vehicle_kernel.c. */
+#ifndef VEHICLE_KERNEL_H
+#define VEHICLE_KERNEL_H
+
+#define VEH_KERNEL_VERSION 1
+
+/* Mirror: fmus/kernel/vehicle.py _VehModel (same field order). Per-wheel arrays in the
+ * wheel order of fmus/vehicle/model.py (left wheels front to rear, then right). */
+typedef struct {
+    long n_wheels;        /* 2 * axles, 4..12 */
+    long n_dof;           /* 3 + n_wheels */
+    long iso8608;         /* 0: r = B0 sin(2 pi x / L0); 1: the harmonics below */
+    long n_harmonics;     /* harmonics per track (iso8608) */
+    long static_load;     /* 1: add the static loads to the force on the pavement */
+    long tire_liftoff;    /* 1: the total tire force cannot become tensile */
+    /* scalars */
+    double x0, v, y0;     /* contact point of the front axle at t = 0, speed, centre line */
+    double B0, k_road;    /* sine: amplitude, 2 pi / L0 */
+    double beta1, beta2, beta3, beta4, exponent;   /* exponent: damper law, 1.25 or 1 */
+    double t0, h, half_h2, cq_now, cq_prev, cv_now, cv_prev;   /* time grid, QuickDirect */
+    /* per wheel (n_wheels,) */
+    const double *k_s, *c_s, *k_t, *c_t;
+    const double *a, *b;              /* pitch and roll lever arms (corner_map rows 1, 2) */
+    const double *x_behind, *y_offset;
+    const double *static_loads;       /* static wheel loads (static_load or tire_liftoff) */
+    const double *mass;               /* (n_dof,) mass-matrix diagonal */
+    /* iso8608: the rows of each wheel's track, (n_wheels, n_harmonics) */
+    const double *road_k, *road_phase, *road_amp, *road_ak;
+} veh_model;
+
+int veh_kernel_version(void);
+/* contact points at time t: x, y, vx (n_wheels,) */
+void veh_contact(const veh_model *m, double t, double *x, double *y, double *vx);
+/* roughness r and slope dr/dx at the contact abscissae x (n_wheels,) */
+void veh_roughness(const veh_model *m, const double *x, double *r, double *slope);
+/* accelerations a (n_dof,) and the force on the pavement F (n_wheels,) at the state
+ * (q, v) (n_dof,), deflection w and its rate w_dot (n_wheels,) (model.accelerations);
+ * x, vx: the contact points at that time (veh_contact) */
+void veh_forces(const veh_model *m, const double *x, const double *vx,
+                const double *q, const double *v, const double *w, const double *w_dot,
+                double *a, double *F);
+/* Zhai's quick-direct advance (QuickDirect.advance): q_out, v_out from step n */
+void veh_advance(const veh_model *m, long n, const double *q, const double *v,
+                 const double *a_prev, const double *a, double *q_out, double *v_out);
+/* one internal step from step n (time t0 + n h), into distinct arrays q_out, v_out, a_out
+ * (a_out: the acceleration at step n, the next a_prev) */
+int veh_step(const veh_model *m, long n, const double *q, const double *v,
+             const double *a_prev, const double *w, const double *w_dot, double *q_out,
+             double *v_out, double *a_out);
+/* k internal steps from step n (time t0 + n h), inputs w, w_dot held, in place on
+ * q, v, a_prev (n_dof,) */
+int veh_steps(const veh_model *m, long k, long n, double *q, double *v, double *a_prev,
+              const double *w, const double *w_dot);
+/* the outputs of the forces and kinematics groups at step n: F (n_wheels,), a_b (1,),
+ * x, y, vx, r (n_wheels,) */
+void veh_outputs(const veh_model *m, long n, const double *q, const double *v,
+                 const double *w, const double *w_dot, double *F, double *a_b, double *x,
+                 double *y, double *vx, double *r);
+
+#endif
