@@ -7,6 +7,7 @@ import numpy as np
 
 from ..integrators import RK4, QuickDirect, SecondOrderState
 from ..kernel import pavement_kernel
+from ..kernel.pavement_outputs import PavementOutputsKernel
 from ..unit import LazyOutputs, OffPlateError, Unit
 from .model import PavementModel, PavementParams
 
@@ -68,6 +69,16 @@ class PavementUnit(Unit):
         #: kernel_path says which one steps this unit ("c" or "numpy")
         self.kernel, self.kernel_path = pavement_kernel(self.model, self.zhai, self.rk4,
                                                         reuse_buffers=True)
+        #: with the compiled step, the outputs "contact", "strain", "probe", the on-plate
+        #: check and the shapes the step uses are computed in C too (fmus/kernel/
+        #: pavement_outputs.c, as in the fused monolithic step); else None
+        self.outputs_kernel = None
+        if self.kernel is not None:
+            self.outputs_kernel = out = PavementOutputsKernel(self.model, self.kernel.lib)
+            self._load_points = out.points(self.N_LOADS)
+            self._probe_points = out.points(1)
+            self.probe = out.shapes(self._probe_points, np.array([float(self.p.x_probe)]),
+                                    np.array([float(self.p.y_probe)]))
 
     def stability_limit(self) -> float:
         """``2 / omega_max`` of the plate alone (loads as inputs), s: its linear modal
@@ -77,7 +88,10 @@ class PavementUnit(Unit):
     def check_on_plate(self) -> None:
         """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
         x, y = self.inputs["x"], self.inputs["y"]
-        i = self.model.first_off_plate(x, y)
+        if self.outputs_kernel is not None:
+            i = self.outputs_kernel.first_off_plate(x, y)
+        else:
+            i = self.model.first_off_plate(x, y)
         if i is not None:
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
 
@@ -85,11 +99,17 @@ class PavementUnit(Unit):
         """Mode shapes at the current load points (cached while the points do not move)."""
         key = (self.inputs["x"].tobytes(), self.inputs["y"].tobytes())
         if key != self._shapes_key:
-            self._shapes = self.model.shapes_at(self.inputs["x"], self.inputs["y"])
+            if self.outputs_kernel is not None:   # C, into the buffers of _load_points
+                self._shapes = self.outputs_kernel.shapes(self._load_points, self.inputs["x"],
+                                                          self.inputs["y"])
+            else:
+                self._shapes = self.model.shapes_at(self.inputs["x"], self.inputs["y"])
             self._shapes_key = key
         return self._shapes
 
     def _output_group(self, group: str) -> dict[str, Any]:
+        if self.outputs_kernel is not None and group != "local":
+            return self._output_group_kernel(group)
         U, U_dot = self.state.q, self.state.v
         if group == "contact":
             w, w_dot = self.model.deflection(U, U_dot, self.shapes(), self.inputs["vx"])
@@ -105,6 +125,20 @@ class PavementUnit(Unit):
             eps1, eps2 = self.model.strains(curv)
             return {"w": w, "wdot": w_dot, "eps1": eps1, "eps2": eps2}
         wp, wp_dot = self.model.deflection(U, U_dot, self.probe, np.zeros(1))
+        return {"w_probe": wp[0], "wdot_probe": wp_dot[0]}
+
+    def _output_group_kernel(self, group: str) -> dict[str, Any]:
+        """:meth:`_output_group` in C (the same outputs to rounding, fmus/kernel)."""
+        U, out = self.state.q, self.outputs_kernel
+        if group == "contact":
+            self.shapes()
+            w, w_dot = out.deflection(self._load_points, U, self.state.v, self.inputs["vx"])
+            return {"w": w, "wdot": w_dot}
+        if group == "strain":
+            self.shapes()
+            eps1, eps2 = out.strains(self._load_points, U)
+            return {"eps1": eps1, "eps2": eps2}
+        wp, wp_dot = out.deflection(self._probe_points, U, self.state.v)
         return {"w_probe": wp[0], "wdot_probe": wp_dot[0]}
 
     def outputs(self) -> LazyOutputs:
