@@ -14,7 +14,8 @@ import numpy as np
 
 from vrcosim.fmus.integrators import RK4, QuickDirect, SecondOrderState
 from vrcosim.fmus.kernel import pavement_kernel
-from vrcosim.fmus.pavement.model import PavementModel, PavementParams
+from vrcosim.fmus.kernel.vehicle import vehicle_kernel
+from vrcosim.fmus.pavement.model import PavementModel, PavementParams, Shapes
 from vrcosim.fmus.unit import OffPlateError
 from vrcosim.fmus.vehicle import model as vehicle
 from vrcosim.fmus.vehicle.model import VehicleParams
@@ -112,6 +113,21 @@ class MonolithicSolver:
         self.slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         #: the compiled pavement step if $VRCOSIM_KERNEL=c (fmus/kernel), else None
         self.kernel, self.kernel_path = pavement_kernel(self.pavement, self.zhai, self.rk4)
+        #: with the pavement's kernel and every vehicle's (fmus/kernel/vehicle.py): the fused
+        #: step (fmus/kernel/coupled_kernel.py), which evaluate, advance and output_row use
+        #: and the monolithic master steps in blocks; else None
+        self.fused = None
+        self.vehicle_kernel_path = "numpy"
+        if self.kernel is not None:
+            kernels = [vehicle_kernel(vp, self.zhai)[0] for vp in self.vps]
+            if all(k is not None for k in kernels):
+                from vrcosim.fmus.kernel.coupled_kernel import CoupledKernel
+
+                self.fused = CoupledKernel(kernels, self.kernel, self.pavement, self.dt)
+                self.vehicle_kernel_path = "c"
+        dofs = np.cumsum([0] + [vp.n_dof for vp in self.vps])
+        #: slice of each vehicle's degrees of freedom in the fused step's Z
+        self._dof = [slice(int(a), int(b)) for a, b in zip(dofs[:-1], dofs[1:])]
 
     def initial_state(self) -> CoupledState:
         """Return the state at rest at static equilibrium (all zero)."""
@@ -134,8 +150,51 @@ class MonolithicSolver:
                         f"(x, y) = ({x:.9g}, {y:.9g}) m",)
         return err
 
+    def _stacked(self, state: CoupledState):
+        """The vehicles' (q, v) of ``state`` as two (n_dof,) arrays (the fused step's Z)."""
+        if len(state.vehicles) == 1:
+            z = state.vehicles[0]
+            return np.ascontiguousarray(z.q, dtype=float), np.ascontiguousarray(z.v, dtype=float)
+        return (np.concatenate([z.q for z in state.vehicles]),
+                np.concatenate([z.v for z in state.vehicles]))
+
+    def _fused_evaluate(self, state: CoupledState) -> None:
+        """Fill the fused kernel's workspace at ``state``; raise OffPlateError."""
+        Z, Zv = self._stacked(state)
+        U = np.ascontiguousarray(state.pavement.q, dtype=float)
+        V = np.ascontiguousarray(state.pavement.v, dtype=float)
+        i = self.fused.evaluate(state.n, Z, Zv, U, V)
+        if i >= 0:
+            work = self.fused.work
+            raise self._off_plate(i, float(work["x"][i]), float(work["y"][i]), self.time(state.n))
+        return Z, Zv, U, V
+
+    def off_plate_error(self, load: int, n: int) -> OffPlateError:
+        """The error of load ``load`` (0-based) found off the plate by the fused step at
+        step ``n`` (its contact point is in the kernel's workspace)."""
+        work = self.fused.work
+        return self._off_plate(load, float(work["x"][load]), float(work["y"][load]), self.time(n))
+
+    def _evaluate_fused(self, state: CoupledState) -> Snapshot:
+        """:meth:`evaluate` by the fused kernel (copies of its workspace)."""
+        self._fused_evaluate(state)
+        work = self.fused.work
+        tires, accelerations = [], []
+        for vp, sl, dof in zip(self.vps, self.slices, self._dof):
+            on_pavement = work["F"][sl].copy()
+            # the dynamic force on the wheel: the kernel hands out the pavement's only
+            on_wheel = on_pavement - vp.arrays_static if vp.static_load else on_pavement.copy()
+            tires.append(vehicle.TireForces(on_wheel, on_pavement))
+            accelerations.append(work["a"][dof].copy())
+        shapes = Shapes(work["sx"].copy(), work["dsx"].copy(), work["sy"].copy())
+        return Snapshot(self.time(state.n), work["x"].copy(), work["y"].copy(), work["vx"].copy(),
+                        work["w"].copy(), work["w_dot"].copy(), tuple(tires),
+                        tuple(accelerations), None, None, shapes)
+
     def evaluate(self, state: CoupledState) -> Snapshot:
         """Exchange in dependency order at the current state and return the accelerations."""
+        if self.fused is not None:
+            return self._evaluate_fused(state)
         t = self.time(state.n)
         contacts = [vehicle.contact_points(vp, t) for vp in self.vps]
         if len(contacts) == 1:
@@ -164,6 +223,8 @@ class MonolithicSolver:
 
     def advance(self, state: CoupledState, snap: Snapshot) -> CoupledState:
         """Take one step from ``state`` given its :meth:`evaluate` snapshot."""
+        if self.fused is not None:
+            return self._advance_fused(state)
         if self.kernel is not None:
             return self._advance_kernel(state, snap)
         pavement = self.zhai.advance(state.pavement, snap.a_pavement)
@@ -173,6 +234,31 @@ class MonolithicSolver:
         X = self.pavement.internal_variable_step(self.rk4, state.X, g)
         vehicles = tuple(self.zhai.advance(z, a) for z, a in zip(state.vehicles, snap.a_vehicles))
         return CoupledState(vehicles, pavement, X, state.n + 1)
+
+    def _advance_fused(self, state: CoupledState) -> CoupledState:
+        """:meth:`advance` by the fused kernel, into a new block (``state`` is not
+        modified; the step is taken from ``state`` itself, evaluated again)."""
+        self._fused_evaluate(state)
+        new = self.fused.new_state()
+        new.Z[:], new.Zv[:] = self._stacked(state)
+        if len(state.vehicles) == 1:
+            new.Za[:] = state.vehicles[0].a_prev
+        else:
+            new.Za[:] = np.concatenate([z.a_prev for z in state.vehicles])
+        p = state.pavement
+        new.U[:], new.V[:], new.A[:], new.X[:] = p.q, p.v, p.a_prev, state.X
+        self.fused.advance(state.n, new.Z, new.Zv, new.Za, new.U, new.V, new.A, new.X)
+        return self.coupled_state(new, state.n + 1, [z.n + 1 for z in state.vehicles],
+                                  p.n + 1)
+
+    def coupled_state(self, fused, n: int, vehicle_steps=None, pavement_steps=None) -> CoupledState:
+        """The :class:`CoupledState` (views) of a fused kernel's state block at step ``n``."""
+        vehicle_steps = vehicle_steps or [n] * len(self.vps)
+        vehicles = tuple(SecondOrderState(fused.Z[d], fused.Zv[d], fused.Za[d], k)
+                         for d, k in zip(self._dof, vehicle_steps))
+        pavement = SecondOrderState(fused.U, fused.V, fused.A,
+                                    n if pavement_steps is None else pavement_steps)
+        return CoupledState(vehicles, pavement, fused.X, n)
 
     def _advance_kernel(self, state: CoupledState, snap: Snapshot) -> CoupledState:
         """:meth:`advance` with the pavement stepped by the compiled kernel."""
@@ -188,6 +274,9 @@ class MonolithicSolver:
     def output_row(self, state: CoupledState, snap: Snapshot) -> np.ndarray:
         """Return every output of every unit as one vector, in the system's column order
         (:meth:`vrcosim.system.System.columns`): each vehicle's, then the pavement's."""
+        if self.fused is not None:
+            Z, _, U, V = self._fused_evaluate(state)
+            return self.fused.row_of(Z, U, V).copy()
         parts = []
         for vp, sl, z, tire, a in zip(self.vps, self.slices, state.vehicles, snap.tires,
                                       snap.a_vehicles):

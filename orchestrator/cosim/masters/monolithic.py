@@ -35,6 +35,16 @@ class Monolithic(Master):
         self.substeps = k
         self.state = self.solver.initial_state()
         self.snap = None
+        #: with the fused kernel (VRCOSIM_KERNEL=c): the state in its preallocated block,
+        #: stepped in place, k steps per call; self.state is then unused
+        self.fused = self.solver.fused.new_state() if self.solver.fused is not None else None
+
+    def _fused_steps(self, k: int) -> None:
+        off = self.solver.fused.steps(self.fused, k)
+        if off >= 0:
+            err = self.solver.off_plate_error(off, self.fused.n)
+            raise StepFailed(str(err), self.solver.time(self.fused.n),
+                             {"instance": self.system.pavement.name, "reason": "off the plate"})
 
     def _evaluate(self) -> None:
         try:
@@ -44,9 +54,15 @@ class Monolithic(Master):
                              {"instance": self.system.pavement.name, "reason": "off the plate"}) from None
 
     def initialize(self) -> None:
+        if self.fused is not None:
+            self._fused_steps(0)
+            return
         self._evaluate()
 
     def do_step(self, t: float, h: float) -> None:
+        if self.fused is not None:
+            self._fused_steps(self.substeps)
+            return
         for _ in range(self.substeps):
             if self.snap is None:
                 self._evaluate()
@@ -58,9 +74,13 @@ class Monolithic(Master):
         return self.system.columns()
 
     def row(self) -> np.ndarray:
+        if self.fused is not None:
+            return self.solver.fused.output_row(self.fused)
         return self.solver.output_row(self.state, self.snap)
 
     def info(self) -> dict:
         return {"system": {"components": [{"name": c.name, "role": c.role, "ours": True}
                                           for c in self.system.components]},
-                "kernel": {"pavement": self.solver.kernel_path, "report": kernel_report()}}
+                "kernel": {"pavement": self.solver.kernel_path,
+                           "vehicle": self.solver.vehicle_kernel_path,
+                           "fused": self.solver.fused is not None, "report": kernel_report()}}
