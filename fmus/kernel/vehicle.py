@@ -28,6 +28,8 @@ MAX_WHEELS = 12
 #: VEH_KERNEL_VERSION of vehicle_kernel.h
 KERNEL_VERSION = 1
 
+#: how many output blocks VehicleKernel.outputs uses in turn
+OUTPUT_BUFFERS = 4
 _WARNED = False
 _P = ctypes.c_void_p
 
@@ -117,8 +119,35 @@ class VehicleKernel:
         else:
             s.iso8608, s.n_harmonics = 0, 0
         self.pointer = ctypes.addressof(s)
-        # output buffers of outputs(), reused
-        self._out = np.zeros(5 * p.n_wheels + 1)
+        self._addresses = {}
+        self._turn = 0
+        self._blocks = []
+        for _ in range(2):
+            block = np.zeros((3, p.n_dof))
+            views = (block[0], block[1], block[2])
+            for k, view in enumerate(views):
+                self._addresses[id(view)] = (view, block.ctypes.data + 8 * p.n_dof * k)
+            self._blocks.append((views, block.ctypes.data))
+        self._keep.append(self._blocks)
+        self._out_turn = 0
+        self._out_blocks = [(block, block.ctypes.data) for block in
+                            (np.zeros(5 * p.n_wheels + 1) for _ in range(OUTPUT_BUFFERS))]
+
+    def _address(self, array: np.ndarray) -> int:
+        """The data address of ``array`` (float64, C-contiguous), cached by identity for the
+        arrays that persist (a unit's inputs and state)."""
+        cached = self._addresses.get(id(array))
+        if cached is not None and cached[0] is array:
+            return cached[1]
+        if not (array.dtype == np.float64 and array.flags.c_contiguous):
+            raise ValueError(f"the vehicle kernel needs C-contiguous float64 arrays, got "
+                             f"{array.dtype} {array.shape}")
+        address = array.ctypes.data
+        if len(self._addresses) > 64:
+            self._addresses = {key: value for key, value in self._addresses.items()
+                               if any(value[0] is view for views, _ in self._blocks for view in views)}
+        self._addresses[id(array)] = (array, address)
+        return address
 
     def _hold(self, array) -> int:
         array = np.ascontiguousarray(array, dtype=float)
@@ -129,28 +158,39 @@ class VehicleKernel:
               w: np.ndarray, w_dot: np.ndarray) -> None:
         """Take ``k`` internal steps from step ``n``, inputs held, IN PLACE on ``q``, ``v``,
         ``a_prev`` (shape (n_dof,), C-contiguous float64; ``w``, ``w_dot`` (n_wheels,))."""
-        self.lib.veh_steps(self.pointer, k, n, q.ctypes.data, v.ctypes.data, a_prev.ctypes.data,
-                           w.ctypes.data, w_dot.ctypes.data)
+        address = self._address
+        self.lib.veh_steps(self.pointer, k, n, address(q), address(v), address(a_prev),
+                           address(w), address(w_dot))
 
     def step(self, n: int, q, v, a_prev, w, w_dot):
-        """One internal step from step ``n``; return new arrays ``(q, v, a)`` at step
-        ``n + 1`` (``a``: the acceleration at step ``n``, the next ``a_prev``)."""
-        block = np.empty((3, self.n_dof))
-        base, size = block.ctypes.data, 8 * self.n_dof
-        self.lib.veh_step(self.pointer, n, q.ctypes.data, v.ctypes.data, a_prev.ctypes.data,
-                          w.ctypes.data, w_dot.ctypes.data, base, base + size, base + 2 * size)
-        return block[0], block[1], block[2]
+        """One internal step from step ``n``; return ``(q, v, a)`` at step ``n + 1`` (``a``:
+        the acceleration at step ``n``, the next ``a_prev``).
+
+        Like the pavement unit's kernel (``reuse_buffers``), the results live in two
+        alternating preallocated blocks, overwritten by the step after next: a unit keeps
+        only its current state (get_state copies).
+        """
+        self._turn ^= 1
+        block, base = self._blocks[self._turn]
+        size = 8 * self.n_dof
+        address = self._address
+        self.lib.veh_step(self.pointer, n, address(q), address(v), address(a_prev), address(w),
+                          address(w_dot), base, base + size, base + 2 * size)
+        return block
 
     def outputs(self, n: int, q, v, w, w_dot, forces: bool = True) -> dict:
         """The outputs of the "forces" (if ``forces``) and "kinematics" groups at step ``n``:
-        ``F`` (n_wheels,), ``a_b`` (float), ``x``, ``y``, ``vx``, ``r`` (n_wheels,); new
-        arrays."""
+        ``F`` (n_wheels,), ``a_b`` (float), ``x``, ``y``, ``vx``, ``r`` (n_wheels,): views of
+        one of :data:`OUTPUT_BUFFERS` preallocated blocks used in turn (valid until that
+        many more calls)."""
         nw = self.n_wheels
-        out = np.empty(5 * nw + 1)
-        base, size = out.ctypes.data, 8 * nw
+        self._out_turn = (self._out_turn + 1) % len(self._out_blocks)
+        out, base = self._out_blocks[self._out_turn]
+        size = 8 * nw
         F = base + 4 * size + 8 if forces else None
-        self.lib.veh_outputs(self.pointer, n, q.ctypes.data, v.ctypes.data, w.ctypes.data,
-                             w_dot.ctypes.data, F, base + 4 * size, base, base + size,
+        address = self._address
+        self.lib.veh_outputs(self.pointer, n, address(q), address(v), address(w),
+                             address(w_dot), F, base + 4 * size, base, base + size,
                              base + 2 * size, base + 3 * size)
         x, y, vx, r = out[:nw], out[nw:2 * nw], out[2 * nw:3 * nw], out[3 * nw:4 * nw]
         values = {"x": x, "y": y, "vx": vx, "r": r}
