@@ -75,7 +75,10 @@ class VehicleUnit(Unit):
         return self._kernel_out
 
     def _output_group(self, group: str) -> dict[str, Any]:
-        if self.kernel is not None and group != "state":
+        if self.kernel is not None:
+            if group == "state":    # the kernel's state buffers are reused: copy z_t
+                q = self.state.q
+                return {"z_b": q[0], "theta": q[1], "phi": q[2], "z_t": q[3:].copy()}
             return self._kernel_outputs(group == "forces")
         if group == "kinematics":
             x, y, vx = self._contact_points()
@@ -137,3 +140,5 @@ class VehicleUnit(Unit):
                                       np.array(state["a_prev"], dtype=float, copy=True),
                                       int(state["steps"]))
         self._contact_key = self._force_key = self._kernel_key = None
+        if self.kernel is not None:     # the kernel's time grid t0 + n dt is the state's
+            self.kernel.struct.t0 = self.t0
