@@ -15,10 +15,17 @@
  *   M a        = (-(sum F_s, sum a F_s, sum b F_s), F_s - F_t)          (generalized_forces)
  *   q+, v+     by Zhai's quick-direct method                            (QuickDirect.advance)
  *
- * Element-wise expressions keep numpy's left-to-right order; compile with
- * -ffp-contract=off. numpy's 3 x n products go through BLAS, so results agree with numpy
+ * Element-wise expressions keep numpy's left-to-right order, never fused into multiply-adds,
+ * even in the library's avx2 variant (-ffp-contract=fast): the pragma below. With fused
+ * multiply-adds the coupled solution drifted from numpy's by 1.4e-12 (relative, 20 s, the
+ * default scenario) against 6e-15 without; the vehicle's few flops cost nothing. numpy's 3 x n products go through BLAS, so results agree with numpy
  * to rounding, not bit for bit. Nothing here allocates; n_wheels <= VEH_MAX_WHEELS.
  */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=off")
+#elif defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
 #include <math.h>
 #include <stddef.h>
 #include "vehicle_kernel.h"
