@@ -121,11 +121,13 @@ class CoupledKernel:
         s.dof_offset, s.load_offset = self.dof_offset.ctypes.data, self.load_offset.ctypes.data
         s.pav, s.out = pavement._struct_ptr, ctypes.addressof(self.outputs.struct)
         s.h = float(dt)
-        probe = self.outputs.points(1)
-        self.outputs.shapes(probe, np.array([float(model.p.x_probe)]),
-                            np.array([float(model.p.y_probe)]))
+        # the probe's shapes by pav_shapes itself (the C API of pavement_outputs.h)
+        probe = [np.zeros((1, NM)), np.zeros((1, NM)), np.zeros((1, NN)), np.zeros((1, NN))]
+        point = np.array([float(model.p.x_probe)]), np.array([float(model.p.y_probe)])
+        lib.pav_shapes(s.out, 1, point[0].ctypes.data, point[1].ctypes.data,
+                       *(a.ctypes.data for a in probe))
         self._keep.append(probe)
-        s.probe_sx, s.probe_dsx, s.probe_sy = probe.sx_ptr, probe.dsx_ptr, probe.sy_ptr
+        s.probe_sx, s.probe_dsx, s.probe_sy = (a.ctypes.data for a in probe[:3])
         w = self.work = {
             "x": np.zeros(nl), "y": np.zeros(nl), "vx": np.zeros(nl), "sx": np.zeros((nl, NM)),
             "dsx": np.zeros((nl, NM)), "sy": np.zeros((nl, NN)), "cy": np.zeros((nl, NN)),
