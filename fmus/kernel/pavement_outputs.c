@@ -95,3 +95,18 @@ long pav_first_off_plate(const pav_out_model *m, long n, const double *x, const 
             return i;
     return -1;
 }
+
+void pav_points_shapes(const pav_out_points *p)
+{
+    pav_shapes(p->m, p->n, p->x, p->y, p->sx, p->dsx, p->sy, p->cy);
+}
+
+void pav_points_deflection(const pav_out_points *p, const double *U, const double *U_dot)
+{
+    pav_deflection(p->m, p->n, U, U_dot, p->sx, p->dsx, p->sy, p->vx, p->out, p->out + p->n);
+}
+
+void pav_points_strains(const pav_out_points *p, const double *U)
+{
+    pav_strains(p->m, p->n, U, p->sx, p->dsx, p->sy, p->cy, p->out, p->out + p->n);
+}

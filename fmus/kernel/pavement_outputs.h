@@ -38,4 +38,23 @@ void pav_strains(const pav_out_model *m, long n, const double *U, const double *
  * are on it (PavementModel.first_off_plate). */
 long pav_first_off_plate(const pav_out_model *m, long n, const double *x, const double *y);
 
+/* The same outputs for a set of n points bound once (the pavement unit's loads or probe):
+ * fewer arguments per call, which is most of the cost from Python (ctypes converts each).
+ * x, y, vx (n,) are the points' inputs; sx, dsx, sy, cy their shapes (filled by
+ * pav_points_shapes); out (2, n) receives w, w_dot or eps1, eps2. */
+typedef struct {
+    const pav_out_model *m;
+    long n;
+    const double *x, *y, *vx;
+    double *sx, *dsx, *sy, *cy;
+    double *out;
+} pav_out_points;
+
+/* pav_shapes at p->x, p->y into p->sx, dsx, sy, cy */
+void pav_points_shapes(const pav_out_points *p);
+/* pav_deflection with p's shapes and speeds into p->out (w, w_dot) */
+void pav_points_deflection(const pav_out_points *p, const double *U, const double *U_dot);
+/* pav_strains with p's shapes into p->out (eps1, eps2) */
+void pav_points_strains(const pav_out_points *p, const double *U);
+
 #endif

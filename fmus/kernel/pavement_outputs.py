@@ -34,6 +34,13 @@ class _OutModel(ctypes.Structure):
                 ("z_bottom", ctypes.c_double * 2)]
 
 
+class _Points(ctypes.Structure):
+    """Mirror of ``pav_out_points`` in pavement_outputs.h (same field order)."""
+
+    _fields_ = [("m", _P), ("n", ctypes.c_long)] + \
+        [(name, _P) for name in ("x", "y", "vx", "sx", "dsx", "sy", "cy", "out")]
+
+
 def _declare(lib) -> None:
     """Set argtypes/restype of the output functions on ``lib`` (idempotent)."""
     lib.pav_shapes.restype = None
@@ -44,10 +51,16 @@ def _declare(lib) -> None:
     lib.pav_strains.argtypes = [_P, _L] + [_P] * 7
     lib.pav_first_off_plate.restype = ctypes.c_long
     lib.pav_first_off_plate.argtypes = [_P, _L, _P, _P]
+    for name, count in (("pav_points_shapes", 1), ("pav_points_deflection", 3),
+                        ("pav_points_strains", 2)):
+        function = getattr(lib, name)
+        function.restype = None
+        function.argtypes = [_P] * count
 
 
 class Points:
-    """Preallocated mode shapes of ``n`` points and the output buffers that go with them.
+    """Preallocated mode shapes of ``n`` points and the output buffers that go with them,
+    bound to the C functions once (``pav_out_points``).
 
     Attributes
     ----------
@@ -58,18 +71,31 @@ class Points:
         :meth:`PavementOutputsKernel.shapes` (overwritten by the next call).
     cy : ndarray, shape (n, NN)
         ``gamma cos(gamma y)``, 1/m.
+    x, y, vx : ndarray, shape (n,) or None
+        The arrays bound as the points' coordinates (m) and speeds (m/s).
     """
 
-    def __init__(self, NM: int, NN: int, n: int):
+    def __init__(self, model_address: int, NM: int, NN: int, n: int):
         self.n = n
         self.shapes = Shapes(np.zeros((n, NM)), np.zeros((n, NM)), np.zeros((n, NN)))
         self.cy = np.zeros((n, NN))
-        self.out = np.zeros((2, n))       # w, w_dot or eps1, eps2, copied out
-        sx, dsx, sy = self.shapes
-        self.sx_ptr, self.dsx_ptr, self.sy_ptr = sx.ctypes.data, dsx.ctypes.data, sy.ctypes.data
-        self.cy_ptr = self.cy.ctypes.data
-        self.out_ptr = self.out.ctypes.data
-        self.out1_ptr = self.out_ptr + self.out[0].nbytes
+        self.out = np.zeros((2, n))       # w, w_dot or eps1, eps2; copied out
+        self.zeros = np.zeros(n)          # the speeds when none are given
+        self.x = self.y = self.vx = None
+        f = self.frame = _Points()
+        f.m, f.n = model_address, n
+        f.sx, f.dsx, f.sy = (a.ctypes.data for a in self.shapes)
+        f.cy, f.out = self.cy.ctypes.data, self.out.ctypes.data
+        self.address = ctypes.addressof(f)
+
+
+def _checked(array, name: str, n: int) -> np.ndarray:
+    if not (isinstance(array, np.ndarray) and array.dtype == np.float64
+            and array.flags.c_contiguous and array.shape == (n,)):
+        raise ValueError(f"`{name}` must be a C-contiguous float64 array of shape ({n},), got "
+                         f"{type(array).__name__} {getattr(array, 'dtype', '')} "
+                         f"{getattr(array, 'shape', '')}")
+    return array
 
 
 class PavementOutputsKernel:
@@ -84,15 +110,20 @@ class PavementOutputsKernel:
 
     Notes
     -----
-    The array arguments are float64 and C-contiguous (checked the first time an array is
-    seen; their addresses are then cached by identity, so the persistent arrays of a unit,
-    its inputs and its state buffers, cost no look-up).
+    The array arguments are float64 and C-contiguous: the points' ``x, y, vx`` (n,)
+    (checked when bound to a :class:`Points`, which holds them while they are the same
+    objects) and ``U, U_dot`` (NM, NN) (checked the first time an array is seen; their
+    addresses are then cached by identity, so a unit's alternating state buffers cost no
+    look-up).
     """
 
     def __init__(self, model, library):
         p = model.p
         self.lib = library
         _declare(library)
+        self._points_shapes = library.pav_points_shapes
+        self._points_deflection = library.pav_points_deflection
+        self._points_strains = library.pav_points_strains
         self.NM, self.NN = p.NM, p.NN
         self._alpha = np.ascontiguousarray(model.alpha, dtype=float)
         self._gamma = np.ascontiguousarray(model.gamma, dtype=float)
@@ -103,17 +134,18 @@ class PavementOutputsKernel:
         s.z_bottom[0], s.z_bottom[1] = (float(z) for z in model.z_bottoms)
         self._ptr = ctypes.addressof(s)
         self._addresses = {}
-        self._zeros = {}
 
     def _address(self, array: np.ndarray, name: str) -> int:
-        """The data address of ``array``, cached by identity (the array is kept alive)."""
+        """The data address of modal ``array`` (NM, NN), cached by identity (the array is
+        kept alive)."""
         cached = self._addresses.get(id(array))
         if cached is not None and cached[0] is array:
             return cached[1]
         if not (isinstance(array, np.ndarray) and array.dtype == np.float64
-                and array.flags.c_contiguous):
-            raise ValueError(f"`{name}` must be a C-contiguous float64 array, got "
-                             f"{type(array).__name__} {getattr(array, 'dtype', '')}")
+                and array.flags.c_contiguous and array.shape == (self.NM, self.NN)):
+            raise ValueError(f"`{name}` must be a C-contiguous float64 array of shape "
+                             f"({self.NM}, {self.NN}), got {type(array).__name__} "
+                             f"{getattr(array, 'dtype', '')} {getattr(array, 'shape', '')}")
         address = array.ctypes.data
         if len(self._addresses) > 64:
             self._addresses.clear()
@@ -122,31 +154,35 @@ class PavementOutputsKernel:
 
     def points(self, n: int) -> Points:
         """Return new buffers for ``n`` points (:class:`Points`)."""
-        if n < 1:
-            raise ValueError(f"`n` must be at least 1, got {n}")
-        return Points(self.NM, self.NN, int(n))
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"`n` must be an integer >= 1, got {n!r}")
+        return Points(self._ptr, self.NM, self.NN, int(n))
 
     def shapes(self, points: Points, x: np.ndarray, y: np.ndarray) -> Shapes:
         """Fill ``points`` with the mode shapes at ``(x, y)`` (m, each (n,)); return its
-        :class:`Shapes` (``PavementModel.shapes_at``; ``cy`` is filled too)."""
-        if x.shape != (points.n,) or y.shape != (points.n,):
-            raise ValueError(f"`x`, `y` must have shape ({points.n},), got {x.shape}, {y.shape}")
-        self.lib.pav_shapes(self._ptr, points.n, self._address(x, "x"), self._address(y, "y"),
-                            points.sx_ptr, points.dsx_ptr, points.sy_ptr, points.cy_ptr)
+        :class:`Shapes` (``PavementModel.shapes_at``; ``cy`` is filled too). ``x, y``
+        stay bound to ``points`` until other arrays are given."""
+        if x is not points.x:
+            points.frame.x = _checked(x, "x", points.n).ctypes.data
+            points.x = x
+        if y is not points.y:
+            points.frame.y = _checked(y, "y", points.n).ctypes.data
+            points.y = y
+        self._points_shapes(points.address)
         return points.shapes
 
     def deflection(self, points: Points, U: np.ndarray, U_dot: np.ndarray,
                    vx: np.ndarray | None = None):
         """``PavementModel.deflection`` at ``points``: ``(w, w_dot)``, m and m/s, new
-        arrays of shape (n,). ``U, U_dot`` (NM, NN); ``vx`` (n,) m/s, None for zeros."""
+        arrays of shape (n,). ``U, U_dot`` (NM, NN); ``vx`` (n,) m/s, None for zeros
+        (bound to ``points`` like ``x, y``)."""
         if vx is None:
-            vx = self._zeros.get(points.n)
-            if vx is None:
-                vx = self._zeros[points.n] = np.zeros(points.n)
-        address = self._address
-        self.lib.pav_deflection(self._ptr, points.n, address(U, "U"), address(U_dot, "U_dot"),
-                                points.sx_ptr, points.dsx_ptr, points.sy_ptr,
-                                address(vx, "vx"), points.out_ptr, points.out1_ptr)
+            vx = points.zeros
+        if vx is not points.vx:
+            points.frame.vx = _checked(vx, "vx", points.n).ctypes.data
+            points.vx = vx
+        self._points_deflection(points.address, self._address(U, "U"),
+                                self._address(U_dot, "U_dot"))
         out = points.out.copy()
         return out[0], out[1]
 
@@ -154,17 +190,16 @@ class PavementOutputsKernel:
         """``PavementModel.strains(curvatures(U, shapes, y))`` at ``points``: the largest
         principal strains (1) at the bottom of the topping and of the base course, new
         arrays of shape (n,)."""
-        self.lib.pav_strains(self._ptr, points.n, self._address(U, "U"), points.sx_ptr,
-                             points.dsx_ptr, points.sy_ptr, points.cy_ptr, points.out_ptr,
-                             points.out1_ptr)
+        self._points_strains(points.address, self._address(U, "U"))
         out = points.out.copy()
         return out[0], out[1]
 
     def first_off_plate(self, x: np.ndarray, y: np.ndarray):
         """``PavementModel.first_off_plate``: index of the first point off the plate (NaN
-        counts as off), or None if all are on it."""
-        if x.shape != y.shape or x.ndim != 1:
-            raise ValueError(f"`x`, `y` must have one equal shape (n,), got {x.shape}, {y.shape}")
-        i = self.lib.pav_first_off_plate(self._ptr, x.shape[0], self._address(x, "x"),
-                                         self._address(y, "y"))
+        counts as off), or None if all are on it. (For 4 points the model's plain-float
+        loop is cheaper from Python than this call; the fused monolithic step calls the C
+        function from C.)"""
+        n = x.shape[0] if isinstance(x, np.ndarray) else -1
+        i = self.lib.pav_first_off_plate(self._ptr, n, _checked(x, "x", n).ctypes.data,
+                                         _checked(y, "y", n).ctypes.data)
         return None if i < 0 else int(i)

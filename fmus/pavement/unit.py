@@ -69,8 +69,8 @@ class PavementUnit(Unit):
         #: kernel_path says which one steps this unit ("c" or "numpy")
         self.kernel, self.kernel_path = pavement_kernel(self.model, self.zhai, self.rk4,
                                                         reuse_buffers=True)
-        #: with the compiled step, the outputs "contact", "strain", "probe", the on-plate
-        #: check and the shapes the step uses are computed in C too (fmus/kernel/
+        #: with the compiled step, the outputs "contact", "strain", "probe" and the shapes
+        #: the step uses are computed in C too (fmus/kernel/
         #: pavement_outputs.c, as in the fused monolithic step); else None
         self.outputs_kernel = None
         if self.kernel is not None:
@@ -88,10 +88,7 @@ class PavementUnit(Unit):
     def check_on_plate(self) -> None:
         """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
         x, y = self.inputs["x"], self.inputs["y"]
-        if self.outputs_kernel is not None:
-            i = self.outputs_kernel.first_off_plate(x, y)
-        else:
-            i = self.model.first_off_plate(x, y)
+        i = self.model.first_off_plate(x, y)   # for a few points cheaper than a C call
         if i is not None:
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
 
