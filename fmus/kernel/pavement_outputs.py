@@ -73,6 +73,8 @@ class Points:
         ``gamma cos(gamma y)``, 1/m.
     x, y, vx : ndarray, shape (n,) or None
         The arrays bound as the points' coordinates (m) and speeds (m/s).
+    address : int
+        Address of its ``pav_out_points``.
     """
 
     def __init__(self, model_address: int, NM: int, NN: int, n: int):
@@ -108,6 +110,14 @@ class PavementOutputsKernel:
     library : ctypes.CDLL
         From :func:`fmus.kernel.load_library`.
 
+    Attributes
+    ----------
+    struct : _OutModel
+        The ``pav_out_model`` (its arrays are held by this object).
+    address : int
+        Its address, for C code that calls the functions of pavement_outputs.h (the fused
+        monolithic step) with the same model.
+
     Notes
     -----
     The array arguments are float64 and C-contiguous: the points' ``x, y, vx`` (n,)
@@ -132,7 +142,7 @@ class PavementOutputsKernel:
         s.alpha, s.gamma = self._alpha.ctypes.data, self._gamma.ctypes.data
         s.L, s.B = float(p.L), float(p.B)
         s.z_bottom[0], s.z_bottom[1] = (float(z) for z in model.z_bottoms)
-        self._ptr = ctypes.addressof(s)
+        self.address = ctypes.addressof(s)
         self._addresses = {}
 
     def _address(self, array: np.ndarray, name: str) -> int:
@@ -156,7 +166,7 @@ class PavementOutputsKernel:
         """Return new buffers for ``n`` points (:class:`Points`)."""
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ValueError(f"`n` must be an integer >= 1, got {n!r}")
-        return Points(self._ptr, self.NM, self.NN, int(n))
+        return Points(self.address, self.NM, self.NN, int(n))
 
     def shapes(self, points: Points, x: np.ndarray, y: np.ndarray) -> Shapes:
         """Fill ``points`` with the mode shapes at ``(x, y)`` (m, each (n,)); return its
@@ -200,6 +210,6 @@ class PavementOutputsKernel:
         loop is cheaper from Python than this call; the fused monolithic step calls the C
         function from C.)"""
         n = x.shape[0] if isinstance(x, np.ndarray) else -1
-        i = self.lib.pav_first_off_plate(self._ptr, n, _checked(x, "x", n).ctypes.data,
+        i = self.lib.pav_first_off_plate(self.address, n, _checked(x, "x", n).ctypes.data,
                                          _checked(y, "y", n).ctypes.data)
         return None if i < 0 else int(i)

@@ -70,8 +70,8 @@ class PavementUnit(Unit):
         self.kernel, self.kernel_path = pavement_kernel(self.model, self.zhai, self.rk4,
                                                         reuse_buffers=True)
         #: with the compiled step, the outputs "contact", "strain", "probe" and the shapes
-        #: the step uses are computed in C too (fmus/kernel/
-        #: pavement_outputs.c, as in the fused monolithic step); else None
+        #: the step uses are computed in C too (fmus/kernel/pavement_outputs.c, as in the
+        #: fused monolithic step, so both do the same float operations); else None
         self.outputs_kernel = None
         if self.kernel is not None:
             self.outputs_kernel = out = PavementOutputsKernel(self.model, self.kernel.lib)
@@ -88,7 +88,7 @@ class PavementUnit(Unit):
     def check_on_plate(self) -> None:
         """Raise :class:`~fmus.unit.OffPlateError` if a load point is off the plate."""
         x, y = self.inputs["x"], self.inputs["y"]
-        i = self.model.first_off_plate(x, y)   # for a few points cheaper than a C call
+        i = self.model.first_off_plate(x, y)
         if i is not None:
             raise OffPlateError(i + 1, float(x[i]), float(y[i]), self.time)
 
