@@ -69,7 +69,7 @@ VARIANTS = {"baseline": FLAGS,
 #: environment variable that forces the ISA variant ("auto", the default, or a VARIANTS key)
 ISA_ENV = "VRCOSIM_KERNEL_ISA"
 PREBUILT_RECORD = HERE / "pavement_kernel_linux64.txt"
-KERNEL_VERSION = 2
+KERNEL_VERSION = 3
 #: a column of a grid operator counts as even/odd under j -> G-1-j if it is so to this
 #: relative tolerance (sin and cos on the symmetric grid are, to rounding)
 SYMMETRY_TOLERANCE = 1e-12
@@ -303,7 +303,7 @@ class _Model(ctypes.Structure):
         [(name, ctypes.c_void_p) for name in
          ("k_linear", "k_plate_top", "k2_self", "k3_self", "k3_self_top", "synth_left",
           "synth_right", "moment_map", "proj_left", "proj_right", "patch_x", "patch_y", "work",
-          "ops", "pwork")]
+          "ops", "pwork", "dgemm")] + [("blas_min", ctypes.c_long)]
 
 
 class _SymOp(ctypes.Structure):
@@ -399,6 +399,12 @@ class PavementKernel:
             + [op.T for op in model._proj_left] + [op for op in model._proj_right]
         ops = (_SymOp * len(grid_major))()
         for k, op in enumerate(grid_major):
+            group = 0 if k < 4 else 4 if k < 8 else 8 if k < 14 else 14
+            twin = next((j for j in range(group, k) if grid_major[j].shape == op.shape
+                         and np.array_equal(grid_major[j], op)), None)
+            if twin is not None:   # the same operator: the same arrays (the kernel
+                ops[k] = ops[twin]  # computes a factor they share once)
+                continue
             parity = _parities(op)
             if parity is None:
                 return False

@@ -11,8 +11,11 @@
  *
  * with g taken at U_n ("start") or at (U_n + U_{n+1}) / 2 ("midpoint"). Element-wise
  * expressions keep numpy's left-to-right order; compile with -ffp-contract=off so that
- * no multiply-add is fused. The matrix products are plain loops (numpy uses BLAS), so
- * results agree with numpy to rounding, not bit for bit (docs/performance.md).
+ * no multiply-add is fused. The matrix products are register-blocked loops, or BLAS's
+ * dgemm (numpy's own OpenBLAS, found by fmus/kernel) for the products of at least
+ * m->blas_min multiply-adds; numpy uses BLAS for all of them, and the two-sided products
+ * of the "full" projection are taken in the cheaper order, so results agree with numpy to
+ * rounding, not bit for bit (docs/performance.md).
  *
  * Arrays are C-ordered doubles; sizes in the comments. Nothing here allocates.
  */
@@ -20,151 +23,346 @@
 
 int pav_kernel_version(void) { return PAV_KERNEL_VERSION; }
 
+static long maxl(long a, long b) { return a > b ? a : b; }
+
 long pav_workspace_size(const pav_model *m)
 {
     long mn = m->NM * m->NN, grid = m->nx1 * m->ny1;
-    long full = m->full ? (m->nx1 * m->NN + 4 * grid + 6 * grid + m->NM * m->ny1 + 2 * mn) : 0;
+    long side = maxl(m->nx1 * m->NN, m->NM * m->ny1);
+    long full = m->full ? (4 * side + 4 * grid + 6 * grid + side + 2 * mn) : 0;
     return 6 * mn + full;
 }
 
-/* out (rows, cols) = left (rows, inner) @ right (inner, cols), summed over inner in order;
- * four rows at a time so that each element of `right` is loaded once per four rows */
-static void matmul(const double *restrict left, const double *restrict right,
-                   double *restrict out, long rows, long inner, long cols)
+/* ------------------------------------------------------------------ matrix products
+ * out[i ldo + j] = sum_k left[i lda + k] right[k ldr + j] (rows, inner, cols), summed
+ * over k in order from 0.0, in register blocks of 4 rows by 2 vectors of columns (GCC
+ * vector extensions: 4 doubles with AVX, else 2, the SSE2 of every x86-64); the last
+ * columns one by one. */
+#ifdef __AVX__
+#define PAV_VL 4
+#else
+#define PAV_VL 2
+#endif
+typedef double pav_vec __attribute__((vector_size(8 * PAV_VL), aligned(8), __may_alias__));
+
+static inline pav_vec vload(const double *p) { return *(const pav_vec *)p; }
+static inline void vstore(double *p, pav_vec v) { *(pav_vec *)p = v; }
+
+/* 4 rows x 2 vectors */
+static inline void block_4_2v(const double *restrict L, long lda, const double *restrict R,
+                              long ldr, double *restrict O, long ldo, long inner)
+{
+    pav_vec a00 = {0}, a01 = {0}, a10 = {0}, a11 = {0}, a20 = {0}, a21 = {0}, a30 = {0},
+            a31 = {0};
+    const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
+    for (long k = 0; k < inner; ++k) {
+        const pav_vec r0 = vload(R + k * ldr), r1 = vload(R + k * ldr + PAV_VL);
+        const double x0 = l0[k], x1 = l1[k], x2 = l2[k], x3 = l3[k];
+        a00 += x0 * r0; a01 += x0 * r1;
+        a10 += x1 * r0; a11 += x1 * r1;
+        a20 += x2 * r0; a21 += x2 * r1;
+        a30 += x3 * r0; a31 += x3 * r1;
+    }
+    vstore(O, a00); vstore(O + PAV_VL, a01);
+    vstore(O + ldo, a10); vstore(O + ldo + PAV_VL, a11);
+    vstore(O + 2 * ldo, a20); vstore(O + 2 * ldo + PAV_VL, a21);
+    vstore(O + 3 * ldo, a30); vstore(O + 3 * ldo + PAV_VL, a31);
+}
+
+/* 4 rows x 1 vector */
+static inline void block_4_1v(const double *restrict L, long lda, const double *restrict R,
+                              long ldr, double *restrict O, long ldo, long inner)
+{
+    pav_vec a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0};
+    const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
+    for (long k = 0; k < inner; ++k) {
+        const pav_vec r = vload(R + k * ldr);
+        a0 += l0[k] * r; a1 += l1[k] * r; a2 += l2[k] * r; a3 += l3[k] * r;
+    }
+    vstore(O, a0); vstore(O + ldo, a1); vstore(O + 2 * ldo, a2); vstore(O + 3 * ldo, a3);
+}
+
+/* 4 rows x 1 column */
+static inline void block_4_1(const double *restrict L, long lda, const double *restrict R,
+                             long ldr, double *restrict O, long ldo, long inner)
+{
+    double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+    const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
+    for (long k = 0; k < inner; ++k) {
+        const double r = R[k * ldr];
+        a0 += l0[k] * r; a1 += l1[k] * r; a2 += l2[k] * r; a3 += l3[k] * r;
+    }
+    O[0] = a0; O[ldo] = a1; O[2 * ldo] = a2; O[3 * ldo] = a3;
+}
+
+/* 1 row x 2 vectors, 1 vector, 1 column */
+static inline void block_1_2v(const double *restrict L, const double *restrict R, long ldr,
+                              double *restrict O, long inner)
+{
+    pav_vec a0 = {0}, a1 = {0};
+    for (long k = 0; k < inner; ++k) {
+        a0 += L[k] * vload(R + k * ldr);
+        a1 += L[k] * vload(R + k * ldr + PAV_VL);
+    }
+    vstore(O, a0); vstore(O + PAV_VL, a1);
+}
+static inline void block_1_1v(const double *restrict L, const double *restrict R, long ldr,
+                              double *restrict O, long inner)
+{
+    pav_vec a = {0};
+    for (long k = 0; k < inner; ++k) a += L[k] * vload(R + k * ldr);
+    vstore(O, a);
+}
+static inline void block_1_1(const double *restrict L, const double *restrict R, long ldr,
+                             double *restrict O, long inner)
+{
+    double a = 0.0;
+    for (long k = 0; k < inner; ++k) a += L[k] * R[k * ldr];
+    O[0] = a;
+}
+
+/* the plain loops of pav_matmul */
+static void matmul_loops(const double *L, long lda, const double *R, long ldr, double *O,
+                         long ldo, long rows, long inner, long cols)
 {
     long i = 0;
     for (; i + 4 <= rows; i += 4) {
-        double *restrict o0 = out + i * cols, *restrict o1 = o0 + cols;
-        double *restrict o2 = o1 + cols, *restrict o3 = o2 + cols;
-        for (long j = 0; j < cols; ++j) o0[j] = o1[j] = o2[j] = o3[j] = 0.0;
-        for (long k = 0; k < inner; ++k) {
-            const double l0 = left[i * inner + k], l1 = left[(i + 1) * inner + k];
-            const double l2 = left[(i + 2) * inner + k], l3 = left[(i + 3) * inner + k];
-            const double *restrict r = right + k * cols;
-            for (long j = 0; j < cols; ++j) {
-                const double rj = r[j];
-                o0[j] += l0 * rj;
-                o1[j] += l1 * rj;
-                o2[j] += l2 * rj;
-                o3[j] += l3 * rj;
-            }
-        }
+        const double *l = L + i * lda;
+        double *o = O + i * ldo;
+        long j = 0;
+        for (; j + 2 * PAV_VL <= cols; j += 2 * PAV_VL)
+            block_4_2v(l, lda, R + j, ldr, o + j, ldo, inner);
+        for (; j + PAV_VL <= cols; j += PAV_VL) block_4_1v(l, lda, R + j, ldr, o + j, ldo, inner);
+        for (; j < cols; ++j) block_4_1(l, lda, R + j, ldr, o + j, ldo, inner);
     }
     for (; i < rows; ++i) {
-        double *restrict o = out + i * cols;
-        for (long j = 0; j < cols; ++j) o[j] = 0.0;
-        for (long k = 0; k < inner; ++k) {
-            const double l = left[i * inner + k];
-            const double *restrict r = right + k * cols;
-            for (long j = 0; j < cols; ++j) o[j] += l * r[j];
-        }
+        const double *l = L + i * lda;
+        double *o = O + i * ldo;
+        long j = 0;
+        for (; j + 2 * PAV_VL <= cols; j += 2 * PAV_VL) block_1_2v(l, R + j, ldr, o + j, inner);
+        for (; j + PAV_VL <= cols; j += PAV_VL) block_1_1v(l, R + j, ldr, o + j, inner);
+        for (; j < cols; ++j) block_1_1(l, R + j, ldr, o + j, inner);
     }
 }
 
+/* A product (row-major, leading dimensions lda, ldr, ldo) through BLAS's dgemm (m->dgemm,
+ * column-major: out^T = right^T left^T) when it has at least m->blas_min multiply-adds,
+ * else through the plain loops. Returns 1 if BLAS computed it. */
+int pav_matmul(const pav_model *m, const double *L, long lda, const double *R, long ldr,
+               double *O, long ldo, long rows, long inner, long cols)
+{
+    if (rows <= 0 || cols <= 0) return 0;
+    if (m->dgemm && inner > 0 && rows * inner * cols >= m->blas_min) {
+        const pav_dgemm_fn dgemm = (pav_dgemm_fn)m->dgemm;
+        const double one = 1.0, zero = 0.0;
+        const pav_blas_int M = cols, N = rows, K = inner, lr = ldr, ll = lda, lo = ldo;
+        dgemm("N", "N", &M, &N, &K, &one, R, &lr, L, &ll, &zero, O, &lo, 1, 1);
+        return 1;
+    }
+    matmul_loops(L, lda, R, ldr, O, ldo, rows, inner, cols);
+    return 0;
+}
 
-/* out (G, C) = S (G, M) @ c (M, C), S grid-major (synth_left) */
-static void sym_synth_left(const struct sym_op *op, long G, const double *c, double *out,
-                           long C, double *work)
+/* a contiguous product, out (rows, cols) = left (rows, inner) @ right (inner, cols) */
+static void matmul(const pav_model *m, const double *left, const double *right, double *out,
+                   long rows, long inner, long cols)
+{
+    pav_matmul(m, left, inner, right, cols, out, cols, rows, inner, cols);
+}
+
+/* the step s of an index list i_0 + s k (k = 0..n-1), or 0 if it is not one */
+static long stride_of(const long *idx, long n)
+{
+    if (n <= 1) return 1;
+    const long s = idx[1] - idx[0];
+    if (s <= 0) return 0;
+    for (long k = 2; k < n; ++k)
+        if (idx[k] - idx[k - 1] != s) return 0;
+    return s;
+}
+
+/* out (G, C) = S (G, M) @ c (M, C), S grid-major (synth_left). The even part is written
+ * straight into the first hh rows of out, then folded with the odd part. */
+static void sym_synth_left(const pav_model *md, const struct sym_op *op, long G,
+                           const double *c, double *out, long C, double *work)
 {
     const long hh = (G + 1) / 2, half = G / 2;
-    double *cp = work, *cm = cp + op->Mp * C, *e = cm + op->Mm * C, *o = e + hh * C;
-    for (long i = 0; i < op->Mp; ++i)
-        for (long j = 0; j < C; ++j) cp[i * C + j] = c[op->idx_p[i] * C + j];
-    for (long i = 0; i < op->Mm; ++i)
-        for (long j = 0; j < C; ++j) cm[i * C + j] = c[op->idx_m[i] * C + j];
-    matmul(op->p, cp, e, hh, op->Mp, C);
-    matmul(op->m, cm, o, hh, op->Mm, C);
-    for (long r = 0; r < hh; ++r)
-        for (long j = 0; j < C; ++j) {
-            out[r * C + j] = e[r * C + j] + o[r * C + j];
-            if (r < half) out[(G - 1 - r) * C + j] = e[r * C + j] - o[r * C + j];
+    const long sp = stride_of(op->idx_p, op->Mp), sm = stride_of(op->idx_m, op->Mm);
+    double *o = work, *gather = o + hh * C;
+    if (op->Mp == 0) {
+        for (long i = 0; i < hh * C; ++i) out[i] = 0.0;
+    } else if (sp) {
+        pav_matmul(md, op->p, op->Mp, c + op->idx_p[0] * C, sp * C, out, C, hh, op->Mp, C);
+    } else {
+        for (long i = 0; i < op->Mp; ++i)
+            for (long j = 0; j < C; ++j) gather[i * C + j] = c[op->idx_p[i] * C + j];
+        matmul(md, op->p, gather, out, hh, op->Mp, C);
+    }
+    if (op->Mm == 0) {
+        for (long i = 0; i < hh * C; ++i) o[i] = 0.0;
+    } else if (sm) {
+        pav_matmul(md, op->m, op->Mm, c + op->idx_m[0] * C, sm * C, o, C, hh, op->Mm, C);
+    } else {
+        for (long i = 0; i < op->Mm; ++i)
+            for (long j = 0; j < C; ++j) gather[i * C + j] = c[op->idx_m[i] * C + j];
+        matmul(md, op->m, gather, o, hh, op->Mm, C);
+    }
+    for (long r = 0; r < hh; ++r) {
+        double *restrict top = out + r * C;
+        const double *restrict odd = o + r * C;
+        if (r < half) {
+            double *restrict bottom = out + (G - 1 - r) * C;
+            for (long j = 0; j < C; ++j) bottom[j] = top[j] - odd[j];
         }
+        for (long j = 0; j < C; ++j) top[j] = top[j] + odd[j];
+    }
 }
 
 /* out (C, G) = c (C, M) @ R (M, G), R mode-major (synth_right) */
-static void sym_synth_right(const struct sym_op *op, long G, const double *c, double *out,
-                            long C, long M, double *work)
+static void sym_synth_right(const pav_model *md, const struct sym_op *op, long G,
+                            const double *c, double *out, long C, long M, double *work)
 {
-    const long hh = (G + 1) / 2, half = G / 2;
-    double *cp = work, *cm = cp + C * op->Mp, *e = cm + C * op->Mm, *o = e + C * hh;
+    const long hh = (G + 1) / 2, half = G / 2, Mp = op->Mp, Mm = op->Mm;
+    double *cp = work, *cm = cp + C * Mp, *o = cm + C * Mm;
     for (long i = 0; i < C; ++i) {
-        for (long k = 0; k < op->Mp; ++k) cp[i * op->Mp + k] = c[i * M + op->idx_p[k]];
-        for (long k = 0; k < op->Mm; ++k) cm[i * op->Mm + k] = c[i * M + op->idx_m[k]];
+        for (long k = 0; k < Mp; ++k) cp[i * Mp + k] = c[i * M + op->idx_p[k]];
+        for (long k = 0; k < Mm; ++k) cm[i * Mm + k] = c[i * M + op->idx_m[k]];
     }
-    matmul(cp, op->p, e, C, op->Mp, hh);
-    matmul(cm, op->m, o, C, op->Mm, hh);
-    for (long i = 0; i < C; ++i)
-        for (long r = 0; r < hh; ++r) {
-            out[i * G + r] = e[i * hh + r] + o[i * hh + r];
-            if (r < half) out[i * G + G - 1 - r] = e[i * hh + r] - o[i * hh + r];
-        }
+    pav_matmul(md, cp, Mp, op->p, hh, out, G, C, Mp, hh);   /* zeros if Mp = 0 */
+    pav_matmul(md, cm, Mm, op->m, hh, o, hh, C, Mm, hh);
+    for (long i = 0; i < C; ++i) {
+        double *restrict row = out + i * G;
+        const double *restrict odd = o + i * hh;
+        for (long r = 0; r < half; ++r) row[G - 1 - r] = row[r] - odd[r];
+        for (long r = 0; r < hh; ++r) row[r] = row[r] + odd[r];
+    }
 }
 
 /* out (M, C) = P (M, G) @ F (G, C), P mode-major (proj_left) */
-static void sym_proj_left(const struct sym_op *op, long G, const double *F, double *out,
-                          long C, double *work)
+static void sym_proj_left(const pav_model *md, const struct sym_op *op, long G,
+                          const double *F, double *out, long C, double *work)
 {
     const long hh = (G + 1) / 2, half = G / 2;
+    const long sp = stride_of(op->idx_p, op->Mp), sm = stride_of(op->idx_m, op->Mm);
     double *fp = work, *fm = fp + hh * C, *rp = fm + hh * C, *rm = rp + op->Mp * C;
-    for (long r = 0; r < hh; ++r)
+    for (long r = 0; r < half; ++r) {
+        const double *restrict a = F + r * C, *restrict b = F + (G - 1 - r) * C;
+        double *restrict p = fp + r * C, *restrict q = fm + r * C;
         for (long j = 0; j < C; ++j) {
-            const double a = F[r * C + j];
-            const double b = (r < half) ? F[(G - 1 - r) * C + j] : 0.0;
-            fp[r * C + j] = a + b;
-            fm[r * C + j] = a - b;
+            p[j] = a[j] + b[j];
+            q[j] = a[j] - b[j];
         }
-    matmul(op->p, fp, rp, op->Mp, hh, C);
-    matmul(op->m, fm, rm, op->Mm, hh, C);
-    for (long i = 0; i < op->Mp; ++i)
-        for (long j = 0; j < C; ++j) out[op->idx_p[i] * C + j] = rp[i * C + j];
-    for (long i = 0; i < op->Mm; ++i)
-        for (long j = 0; j < C; ++j) out[op->idx_m[i] * C + j] = rm[i * C + j];
-}
-
-/* out (R, M) = H (R, G) @ Q (G, M), Q grid-major (proj_right) */
-static void sym_proj_right(const struct sym_op *op, long G, const double *H, double *out,
-                           long R, long M, double *work)
-{
-    const long hh = (G + 1) / 2, half = G / 2;
-    double *fp = work, *fm = fp + R * hh, *rp = fm + R * hh, *rm = rp + R * op->Mp;
-    for (long i = 0; i < R; ++i)
-        for (long r = 0; r < hh; ++r) {
-            const double a = H[i * G + r];
-            const double b = (r < half) ? H[i * G + G - 1 - r] : 0.0;
-            fp[i * hh + r] = a + b;
-            fm[i * hh + r] = a - b;
+    }
+    if (hh > half)   /* the middle row of an odd grid: b = 0 */
+        for (long j = 0; j < C; ++j) {
+            fp[half * C + j] = F[half * C + j] + 0.0;
+            fm[half * C + j] = F[half * C + j] - 0.0;
         }
-    matmul(fp, op->p, rp, R, hh, op->Mp);
-    matmul(fm, op->m, rm, R, hh, op->Mm);
-    for (long i = 0; i < R; ++i) {
-        for (long k = 0; k < op->Mp; ++k) out[i * M + op->idx_p[k]] = rp[i * op->Mp + k];
-        for (long k = 0; k < op->Mm; ++k) out[i * M + op->idx_m[k]] = rm[i * op->Mm + k];
+    if (sp) {
+        if (op->Mp) pav_matmul(md, op->p, hh, fp, C, out + op->idx_p[0] * C, sp * C, op->Mp, hh, C);
+    } else {
+        matmul(md, op->p, fp, rp, op->Mp, hh, C);
+        for (long i = 0; i < op->Mp; ++i)
+            for (long j = 0; j < C; ++j) out[op->idx_p[i] * C + j] = rp[i * C + j];
+    }
+    if (sm) {
+        if (op->Mm) pav_matmul(md, op->m, hh, fm, C, out + op->idx_m[0] * C, sm * C, op->Mm, hh, C);
+    } else {
+        matmul(md, op->m, fm, rm, op->Mm, hh, C);
+        for (long i = 0; i < op->Mm; ++i)
+            for (long j = 0; j < C; ++j) out[op->idx_m[i] * C + j] = rm[i * C + j];
     }
 }
 
+/* out (R, M) = H (R, G) @ Q (G, M), Q grid-major (proj_right) */
+static void sym_proj_right(const pav_model *md, const struct sym_op *op, long G,
+                           const double *H, double *out, long R, long M, double *work)
+{
+    const long hh = (G + 1) / 2, half = G / 2, Mp = op->Mp, Mm = op->Mm;
+    double *fp = work, *fm = fp + R * hh, *rp = fm + R * hh, *rm = rp + R * Mp;
+    for (long i = 0; i < R; ++i) {
+        const double *restrict row = H + i * G;
+        double *restrict p = fp + i * hh, *restrict q = fm + i * hh;
+        for (long r = 0; r < half; ++r) {
+            p[r] = row[r] + row[G - 1 - r];
+            q[r] = row[r] - row[G - 1 - r];
+        }
+        if (hh > half) {
+            p[half] = row[half] + 0.0;
+            q[half] = row[half] - 0.0;
+        }
+    }
+    matmul(md, fp, op->p, rp, R, hh, Mp);
+    matmul(md, fm, op->m, rm, R, hh, Mm);
+    for (long i = 0; i < R; ++i) {
+        for (long k = 0; k < Mp; ++k) out[i * M + op->idx_p[k]] = rp[i * Mp + k];
+        for (long k = 0; k < Mm; ++k) out[i * M + op->idx_m[k]] = rm[i * Mm + k];
+    }
+}
+
+static int same_op(const struct sym_op *a, const struct sym_op *b)
+{
+    return a->p == b->p && a->m == b->m && a->idx_p == b->idx_p && a->idx_m == b->idx_m;
+}
+
+/* multiply-adds of the halved products, left factor first or right factor first, of the
+ * synthesis (G, H) = S (G, M) @ U (M, N) @ R (N, H) and of the projection
+ * (M, N) = P (M, G) @ moments (G, H) @ Q (H, N) */
+static int synthesis_left_first(long M, long N, long G, long H)
+{
+    const long hg = (G + 1) / 2, hh = (H + 1) / 2;
+    return hg * M * N + G * N * hh <= M * N * hh + hg * M * H;
+}
+static int projection_left_first(long M, long N, long G, long H)
+{
+    const long hg = (G + 1) / 2, hh = (H + 1) / 2;
+    return M * hg * H + M * hh * N <= G * hh * N + M * hg * N;
+}
+
 /* bending, foundation (NM, NN): the exact projection of the nonlinear terms
- * (PavementModel._nonlinear_full). */
+ * (PavementModel._nonlinear_full). With the halved operators each two-sided product is
+ * taken in the cheaper order (the same multiply-adds as numpy's left-to-right order up to
+ * rounding), and a factor shared by two fields (the same operator) is computed once. */
 static void nonlinear_full(const pav_model *m, const double *U, double *bending,
                            double *foundation, double *work)
 {
     const long NM = m->NM, NN = m->NN, nx1 = m->nx1, ny1 = m->ny1, grid = nx1 * ny1;
-    double *tmp = work;                      /* (nx1, NN) */
-    double *fields = tmp + nx1 * NN;         /* (4, nx1, ny1) */
+    const long side = maxl(nx1 * NN, NM * ny1);
+    double *tmp = work;                      /* (4, side): the one-sided factors */
+    double *fields = tmp + 4 * side;         /* (4, nx1, ny1) */
     double *moments = fields + 4 * grid;     /* (6, nx1, ny1) */
-    double *half = moments + 6 * grid;       /* (NM, ny1) */
-    double *projected = half + NM * ny1;     /* (NM, NN) */
-    for (long k = 0; k < 4; ++k) {
-        if (m->ops) {
-            sym_synth_left(m->ops + k, nx1, U, tmp, NN, m->pwork);
-            sym_synth_right(m->ops + 4 + k, ny1, tmp, fields + k * grid, nx1, NN, m->pwork);
-        } else {
-            matmul(m->synth_left + k * nx1 * NM, U, tmp, nx1, NM, NN);
-            matmul(tmp, m->synth_right + k * NN * ny1, fields + k * grid, nx1, NN, ny1);
+    double *half = moments + 6 * grid;       /* (side,) */
+    double *projected = half + side;         /* (NM, NN) */
+    const struct sym_op *ops = m->ops;
+    if (ops) {
+        const int left = synthesis_left_first(NM, NN, nx1, ny1);
+        for (long k = 0; k < 4; ++k) {
+            /* left first: tmp_k = S_k @ U (nx1, NN); right first: U @ R_k (NM, ny1) */
+            const struct sym_op *first = left ? ops + k : ops + 4 + k;
+            long reuse = -1;
+            for (long j = 0; j < k; ++j)
+                if (same_op(first, left ? ops + j : ops + 4 + j)) { reuse = j; break; }
+            double *t = tmp + (reuse >= 0 ? reuse : k) * side;
+            if (left) {
+                if (reuse < 0) sym_synth_left(m, ops + k, nx1, U, t, NN, m->pwork);
+                sym_synth_right(m, ops + 4 + k, ny1, t, fields + k * grid, nx1, NN, m->pwork);
+            } else {
+                if (reuse < 0) sym_synth_right(m, ops + 4 + k, ny1, U, t, NM, NN, m->pwork);
+                sym_synth_left(m, ops + k, nx1, t, fields + k * grid, ny1, m->pwork);
+            }
+        }
+    } else {
+        for (long k = 0; k < 4; ++k) {
+            matmul(m, m->synth_left + k * nx1 * NM, U, tmp, nx1, NM, NN);
+            matmul(m, tmp, m->synth_right + k * NN * ny1, fields + k * grid, nx1, NN, ny1);
         }
     }
     /* the non-zero entries of the moment map (6, 8) of the powers
      * (xx^2, yy^2, xy^2, w^2, xx^3, yy^3, xy^3, w^3); fmus/kernel checks the pattern */
     const double *mm = m->moment_map;
+    const double a00 = mm[0], a01 = mm[1], a10 = mm[8], a11 = mm[9];
+    const double a24 = mm[16 + 4], a25 = mm[16 + 5], a34 = mm[24 + 4], a35 = mm[24 + 5];
+    const double a42 = mm[32 + 2], a46 = mm[32 + 6], a57 = mm[40 + 7];
     const double *restrict xx = fields, *restrict yy = fields + grid;
     const double *restrict xy = fields + 2 * grid, *restrict w = fields + 3 * grid;
     double *restrict m0 = moments, *restrict m1 = m0 + grid, *restrict m2 = m1 + grid;
@@ -173,25 +371,27 @@ static void nonlinear_full(const pav_model *m, const double *U, double *bending,
         const double xx2 = xx[p] * xx[p], yy2 = yy[p] * yy[p], xy2 = xy[p] * xy[p];
         const double w2 = w[p] * w[p];
         const double xx3 = xx2 * xx[p], yy3 = yy2 * yy[p], xy3 = xy2 * xy[p], w3 = w2 * w[p];
-        m0[p] = mm[0] * xx2 + mm[1] * yy2;
-        m1[p] = mm[8] * xx2 + mm[9] * yy2;
-        m2[p] = mm[16 + 4] * xx3 + mm[16 + 5] * yy3;
-        m3[p] = mm[24 + 4] * xx3 + mm[24 + 5] * yy3;
-        m4[p] = mm[32 + 2] * xy2 + mm[32 + 6] * xy3;
-        m5[p] = mm[40 + 7] * w3;
+        m0[p] = a00 * xx2 + a01 * yy2;
+        m1[p] = a10 * xx2 + a11 * yy2;
+        m2[p] = a24 * xx3 + a25 * yy3;
+        m3[p] = a34 * xx3 + a35 * yy3;
+        m4[p] = a42 * xy2 + a46 * xy3;
+        m5[p] = a57 * w3;
     }
+    const int left = projection_left_first(NM, NN, nx1, ny1);
     for (long j = 0; j < 6; ++j) {
-        double *target = (j < 5) ? projected : foundation;
-        if (m->ops) {
-            sym_proj_left(m->ops + 8 + j, nx1, moments + j * grid, half, ny1, m->pwork);
-            sym_proj_right(m->ops + 14 + j, ny1, half, target, NM, NN, m->pwork);
+        double *target = (j == 0) ? bending : (j < 5) ? projected : foundation;
+        if (ops && left) {   /* (P_j @ moments_j) (NM, ny1), then @ Q_j */
+            sym_proj_left(m, ops + 8 + j, nx1, moments + j * grid, half, ny1, m->pwork);
+            sym_proj_right(m, ops + 14 + j, ny1, half, target, NM, NN, m->pwork);
+        } else if (ops) {    /* (moments_j @ Q_j) (nx1, NN), then P_j @ */
+            sym_proj_right(m, ops + 14 + j, ny1, moments + j * grid, half, nx1, NN, m->pwork);
+            sym_proj_left(m, ops + 8 + j, nx1, half, target, NN, m->pwork);
         } else {
-            matmul(m->proj_left + j * NM * nx1, moments + j * grid, half, NM, nx1, ny1);
-            matmul(half, m->proj_right + j * ny1 * NN, target, NM, ny1, NN);
+            matmul(m, m->proj_left + j * NM * nx1, moments + j * grid, half, NM, nx1, ny1);
+            matmul(m, half, m->proj_right + j * ny1 * NN, target, NM, ny1, NN);
         }
-        if (j == 0)
-            for (long i = 0; i < NM * NN; ++i) bending[i] = projected[i];
-        else if (j < 5)
+        if (j >= 1 && j < 5)
             for (long i = 0; i < NM * NN; ++i) bending[i] = bending[i] + projected[i];
     }
 }

@@ -7,7 +7,7 @@
 
 #include <stddef.h>
 
-#define PAV_KERNEL_VERSION 2
+#define PAV_KERNEL_VERSION 3
 
 /* An operator on the grid x_j = j L / (G - 1) whose mode columns are even or odd under
  * j -> G - 1 - j (sin(k pi x / L) and cos(k pi x / L) are, by the parity of k; the
@@ -21,6 +21,15 @@ struct sym_op {
     const long *idx_p, *idx_m;
     const double *p, *m;
 };
+
+/* BLAS's Fortran dgemm with 64-bit integers (ILP64, numpy's OpenBLAS: scipy_dgemm_64_),
+ * the trailing arguments the lengths of the two flag strings */
+typedef long long pav_blas_int;
+typedef void (*pav_dgemm_fn)(const char *transa, const char *transb, const pav_blas_int *m,
+                             const pav_blas_int *n, const pav_blas_int *k, const double *alpha,
+                             const double *a, const pav_blas_int *lda, const double *b,
+                             const pav_blas_int *ldb, const double *beta, double *c,
+                             const pav_blas_int *ldc, size_t len_transa, size_t len_transb);
 
 typedef struct {
     /* sizes and switches */
@@ -50,10 +59,16 @@ typedef struct {
      * the order synth_left[4], synth_right[4], proj_left[6], proj_right[6] */
     const struct sym_op *ops;
     double *pwork;   /* workspace of the halved products: 4 D^2, D = max(nx1, ny1, NM, NN) */
+    /* NULL, or a pav_dgemm_fn that takes every product of at least blas_min multiply-adds
+     * (rows x inner x cols); the others are plain loops */
+    void *dgemm;
+    long blas_min;
 } pav_model;
 
 int pav_kernel_version(void);
 long pav_workspace_size(const pav_model *m);
+int pav_matmul(const pav_model *m, const double *L, long lda, const double *R, long ldr,
+               double *O, long ldo, long rows, long inner, long cols);
 int pav_step(const pav_model *m, long n, const double *U, const double *V,
              const double *A_prev, const double *X, const double *F, const double *sx,
              const double *sy, long n_loads, double *U_out, double *V_out, double *A_out,
