@@ -47,7 +47,8 @@ import numpy as np
 __all__ = ["ENV", "ISA_ENV", "SOURCE", "FLAGS", "VARIANTS", "PREBUILT_RECORD", "requested",
            "variant", "prebuilt_path",
            "load_library", "compile_library", "PavementKernel", "pavement_kernel",
-           "kernel_report", "bundled_report", "source_hash", "ship"]
+           "kernel_report", "bundled_report", "source_hash", "ship", "BLAS_ENV", "BLAS_MIN",
+           "blas_choice", "find_blas"]
 
 #: environment variable that selects the step kernel ("numpy", the default, or "c")
 ENV = "VRCOSIM_KERNEL"
@@ -223,6 +224,20 @@ def _prebuilt(isa: str) -> Path | None:
     return None
 
 
+def declare(lib) -> None:
+    """Set the argument and result types of pavement_kernel.c's functions on ``lib``."""
+    lib.pav_step.restype = ctypes.c_int
+    lib.pav_step.argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 7 + \
+        [ctypes.c_long] + [ctypes.c_void_p] * 4
+    lib.pav_workspace_size.restype = ctypes.c_long
+    lib.pav_workspace_size.argtypes = [ctypes.c_void_p]
+    lib.pav_matmul.restype = ctypes.c_int
+    lib.pav_matmul.argtypes = [ctypes.c_void_p] + [ctypes.c_void_p, ctypes.c_long] * 3 + \
+        [ctypes.c_long] * 3
+    lib.pav_product_counts.restype = None
+    lib.pav_product_counts.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+
+
 def load_library():
     """Return the loaded kernel library (ctypes.CDLL) or None; see :func:`kernel_report`."""
     global _LIBRARY, _LIBRARY_VARIANT, _REPORT
@@ -250,13 +265,87 @@ def load_library():
     except OSError as err:
         _REPORT = f"numpy: loading {path} failed: {err}"
         return None
-    lib.pav_step.restype = ctypes.c_int
-    lib.pav_step.argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 7 + \
-        [ctypes.c_long] + [ctypes.c_void_p] * 4
-    lib.pav_workspace_size.restype = ctypes.c_long
-    lib.pav_workspace_size.argtypes = [ctypes.c_void_p]
+    declare(lib)
     _LIBRARY, _LIBRARY_VARIANT, _REPORT = lib, isa, f"c: {status}: {path}"
     return lib
+
+
+#: environment variable that chooses where the kernel's products go: "auto" (the default:
+#: BLAS for the products of at least BLAS_MIN multiply-adds), "off" (plain loops only) or
+#: "on" (BLAS for every product)
+BLAS_ENV = "VRCOSIM_KERNEL_BLAS"
+BLAS_CHOICES = ("auto", "off", "on")
+#: the ILP64 dgemm symbols of numpy's bundled OpenBLAS (numpy >= 2: scipy-openblas64;
+#: numpy 1.x: openblas64_), looked up in this order
+BLAS_SYMBOLS = ("scipy_dgemm_64_", "dgemm_64_")
+#: multiply-adds (rows x inner x cols) from which a product goes to BLAS with "auto":
+#: measured crossover of the kernel's loops and OpenBLAS's dgemm on single products of
+#: the kernel's shapes (benchmarks/bench_kernel.py --crossover, docs/performance.md)
+BLAS_MIN = 40000
+
+_BLAS = None    # (address or None, description), once looked up
+
+
+def blas_choice() -> str:
+    """``$VRCOSIM_KERNEL_BLAS``: ``"auto"`` (unset), ``"off"`` or ``"on"``.
+
+    Raises ValueError naming the variable and the value if it is none of them.
+    """
+    value = os.environ.get(BLAS_ENV, "").strip().lower() or "auto"
+    if value not in BLAS_CHOICES:
+        raise ValueError(f"`{BLAS_ENV}` must be one of {', '.join(BLAS_CHOICES)}, got {value!r}")
+    return value
+
+
+def _openblas_candidates() -> list[Path]:
+    """numpy's bundled OpenBLAS libraries (``numpy.libs`` next to the numpy package of
+    the wheels), or the BLAS numpy's core extension links to."""
+    root = Path(np.__file__).resolve().parent
+    found = sorted(root.parent.glob("numpy.libs/*openblas*.so*"))
+    found += sorted(root.glob(".libs/*openblas*.so*"))
+    return found
+
+
+def find_blas() -> tuple[int | None, str]:
+    """The address of numpy's own ILP64 dgemm (:data:`BLAS_SYMBOLS`) and where it is, or
+    ``(None, why)``. The library is the one numpy has loaded (no second copy); the
+    function is checked on one small product against numpy before it is used."""
+    global _BLAS
+    if _BLAS is not None:
+        return _BLAS
+    address, why = None, "no OpenBLAS bundled with numpy (numpy.libs)"
+    for path in _openblas_candidates():
+        try:
+            library = ctypes.CDLL(str(path))
+        except OSError as err:
+            why = f"loading {path.name} failed: {err}"
+            continue
+        for symbol in BLAS_SYMBOLS:
+            try:
+                function = getattr(library, symbol)
+            except AttributeError:
+                continue
+            address = ctypes.cast(function, ctypes.c_void_p).value
+            why = f"{symbol} of {path.name}"
+            break
+        if address is not None:
+            break
+        why = f"none of {', '.join(BLAS_SYMBOLS)} in {path.name}"
+    _BLAS = (address, why)
+    return _BLAS
+
+
+def _blas_checked(lib, address: int) -> bool:
+    """True if ``pav_matmul`` through the dgemm at ``address`` gives numpy's product of
+    two small matrices (3, 5) @ (5, 2) (a wrong integer width or symbol would not)."""
+    rng = np.random.default_rng(0)
+    left, right = rng.standard_normal((3, 5)), rng.standard_normal((5, 2))
+    out = np.zeros((3, 2))
+    probe = _Model()
+    probe.dgemm, probe.blas_min = address, 0
+    used = lib.pav_matmul(ctypes.byref(probe), left.ctypes.data, 5, right.ctypes.data, 2,
+                          out.ctypes.data, 2, 3, 5, 2)
+    return used == 1 and bool(np.abs(out - left @ right).max() <= 1e-14 * np.abs(left @ right).max())
 
 
 def _set_report(text: str) -> None:
@@ -389,8 +478,45 @@ class PavementKernel:
         s.work = self._hold(np.zeros(size))
         self._struct_ptr = ctypes.addressof(s)
         self.shape = (p.NM, p.NN)
+        self.blas_report = self._choose_blas(blas_choice())
         self._buffers = [(np.zeros(self.shape), np.zeros(self.shape), np.zeros(self.shape),
                           np.zeros((2,) + self.shape)) for _ in range(2)] if reuse_buffers else []
+
+    def _choose_blas(self, choice: str) -> str:
+        """Give the kernel numpy's dgemm (:func:`find_blas`) for its products of at least
+        :data:`BLAS_MIN` multiply-adds (``choice`` "auto"), all of them ("on") or none
+        ("off"); return what one step does (``"blas: ..."`` or ``"loops: ..."``), counted
+        on one step from rest."""
+        s = self.struct
+        if not (s.full and s.nonlinear):
+            return "loops: no matrix products in this configuration"
+        if choice == "off":
+            return f"loops: ${BLAS_ENV}=off"
+        address, where = find_blas()
+        if address is None:
+            return f"loops: {where}"
+        if not _blas_checked(self.lib, address):
+            return f"loops: {where} gave a wrong product (not ILP64?)"
+        s.dgemm, s.blas_min = address, (0 if choice == "on" else BLAS_MIN)
+        loops, blas = self.count_products()
+        if not blas:
+            return (f"loops: all {loops} products of a step are under {s.blas_min} "
+                    f"multiply-adds (BLAS {where})")
+        return f"blas: {blas} of the {loops + blas} products of a step through {where} " \
+               f"(those of >= {s.blas_min} multiply-adds)"
+
+    def count_products(self) -> tuple[int, int]:
+        """``(loops, blas)``: how many matrix products one step does with the plain loops
+        and with BLAS (one step from rest on scratch arrays)."""
+        zero, counts = np.zeros(self.shape), (ctypes.c_long * 2)()
+        X, F = np.zeros((2,) + self.shape), np.zeros(1)
+        sx, sy = np.zeros((1, self.shape[0])), np.zeros((1, self.shape[1]))
+        outs = [np.zeros(self.shape) for _ in range(3)] + [np.zeros_like(X)]
+        self.lib.pav_product_counts(ctypes.addressof(counts), ctypes.addressof(counts) + 8)
+        self.lib.pav_step(self._struct_ptr, 0, *(a.ctypes.data for a in (zero, zero, zero, X, F, sx, sy)),
+                          1, *(a.ctypes.data for a in outs))
+        self.lib.pav_product_counts(ctypes.addressof(counts), ctypes.addressof(counts) + 8)
+        return int(counts[0]), int(counts[1])
 
     def _halve(self, model) -> bool:
         """Give the kernel the grid operators halved by their symmetry (struct sym_op);
@@ -491,7 +617,9 @@ def pavement_kernel(model, zhai, rk4, reuse_buffers: bool = False):
         _warn_once(_REPORT)
         return None, "numpy"
     try:
-        return PavementKernel(model, zhai, rk4, lib, reuse_buffers), "c"
+        compiled = PavementKernel(model, zhai, rk4, lib, reuse_buffers)
+        _set_report(f"{_REPORT.split('; products: ')[0]}; products: {compiled.blas_report}")
+        return compiled, "c"
     except ValueError as err:   # a configuration the kernel does not cover
         _warn_once(str(err))
         return None, "numpy"

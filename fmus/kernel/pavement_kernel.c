@@ -49,7 +49,7 @@ static inline pav_vec vload(const double *p) { return *(const pav_vec *)p; }
 static inline void vstore(double *p, pav_vec v) { *(pav_vec *)p = v; }
 
 /* 4 rows x 2 vectors */
-static inline void block_4_2v(const double *restrict L, long lda, const double *restrict R,
+static inline __attribute__((always_inline)) void block_4_2v(const double *restrict L, long lda, long lsk, const double *restrict R,
                               long ldr, double *restrict O, long ldo, long inner)
 {
     pav_vec a00 = {0}, a01 = {0}, a10 = {0}, a11 = {0}, a20 = {0}, a21 = {0}, a30 = {0},
@@ -57,7 +57,7 @@ static inline void block_4_2v(const double *restrict L, long lda, const double *
     const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
     for (long k = 0; k < inner; ++k) {
         const pav_vec r0 = vload(R + k * ldr), r1 = vload(R + k * ldr + PAV_VL);
-        const double x0 = l0[k], x1 = l1[k], x2 = l2[k], x3 = l3[k];
+        const double x0 = l0[k * lsk], x1 = l1[k * lsk], x2 = l2[k * lsk], x3 = l3[k * lsk];
         a00 += x0 * r0; a01 += x0 * r1;
         a10 += x1 * r0; a11 += x1 * r1;
         a20 += x2 * r0; a21 += x2 * r1;
@@ -70,60 +70,79 @@ static inline void block_4_2v(const double *restrict L, long lda, const double *
 }
 
 /* 4 rows x 1 vector */
-static inline void block_4_1v(const double *restrict L, long lda, const double *restrict R,
+static inline __attribute__((always_inline)) void block_4_1v(const double *restrict L, long lda, long lsk, const double *restrict R,
                               long ldr, double *restrict O, long ldo, long inner)
 {
     pav_vec a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0};
     const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
     for (long k = 0; k < inner; ++k) {
         const pav_vec r = vload(R + k * ldr);
-        a0 += l0[k] * r; a1 += l1[k] * r; a2 += l2[k] * r; a3 += l3[k] * r;
+        a0 += l0[k * lsk] * r; a1 += l1[k * lsk] * r; a2 += l2[k * lsk] * r; a3 += l3[k * lsk] * r;
     }
     vstore(O, a0); vstore(O + ldo, a1); vstore(O + 2 * ldo, a2); vstore(O + 3 * ldo, a3);
 }
 
 /* 4 rows x 1 column */
-static inline void block_4_1(const double *restrict L, long lda, const double *restrict R,
+static inline __attribute__((always_inline)) void block_4_1(const double *restrict L, long lda, long lsk, const double *restrict R,
                              long ldr, double *restrict O, long ldo, long inner)
 {
     double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
     const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
     for (long k = 0; k < inner; ++k) {
         const double r = R[k * ldr];
-        a0 += l0[k] * r; a1 += l1[k] * r; a2 += l2[k] * r; a3 += l3[k] * r;
+        a0 += l0[k * lsk] * r; a1 += l1[k * lsk] * r; a2 += l2[k * lsk] * r; a3 += l3[k * lsk] * r;
     }
     O[0] = a0; O[ldo] = a1; O[2 * ldo] = a2; O[3 * ldo] = a3;
 }
 
+#if PAV_VL == 4
+typedef double pav_half __attribute__((vector_size(16), aligned(8), __may_alias__));
+
+/* 4 rows x 2 columns (an SSE register) */
+static inline __attribute__((always_inline)) void block_4_h(const double *restrict L, long lda, long lsk, const double *restrict R,
+                             long ldr, double *restrict O, long ldo, long inner)
+{
+    pav_half a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0};
+    const double *l0 = L, *l1 = L + lda, *l2 = L + 2 * lda, *l3 = L + 3 * lda;
+    for (long k = 0; k < inner; ++k) {
+        const pav_half r = *(const pav_half *)(R + k * ldr);
+        a0 += l0[k * lsk] * r; a1 += l1[k * lsk] * r; a2 += l2[k * lsk] * r; a3 += l3[k * lsk] * r;
+    }
+    *(pav_half *)O = a0; *(pav_half *)(O + ldo) = a1;
+    *(pav_half *)(O + 2 * ldo) = a2; *(pav_half *)(O + 3 * ldo) = a3;
+}
+#endif
+
 /* 1 row x 2 vectors, 1 vector, 1 column */
-static inline void block_1_2v(const double *restrict L, const double *restrict R, long ldr,
+static inline __attribute__((always_inline)) void block_1_2v(const double *restrict L, long lsk, const double *restrict R, long ldr,
                               double *restrict O, long inner)
 {
     pav_vec a0 = {0}, a1 = {0};
     for (long k = 0; k < inner; ++k) {
-        a0 += L[k] * vload(R + k * ldr);
-        a1 += L[k] * vload(R + k * ldr + PAV_VL);
+        a0 += L[k * lsk] * vload(R + k * ldr);
+        a1 += L[k * lsk] * vload(R + k * ldr + PAV_VL);
     }
     vstore(O, a0); vstore(O + PAV_VL, a1);
 }
-static inline void block_1_1v(const double *restrict L, const double *restrict R, long ldr,
+static inline __attribute__((always_inline)) void block_1_1v(const double *restrict L, long lsk, const double *restrict R, long ldr,
                               double *restrict O, long inner)
 {
     pav_vec a = {0};
-    for (long k = 0; k < inner; ++k) a += L[k] * vload(R + k * ldr);
+    for (long k = 0; k < inner; ++k) a += L[k * lsk] * vload(R + k * ldr);
     vstore(O, a);
 }
-static inline void block_1_1(const double *restrict L, const double *restrict R, long ldr,
+static inline __attribute__((always_inline)) void block_1_1(const double *restrict L, long lsk, const double *restrict R, long ldr,
                              double *restrict O, long inner)
 {
     double a = 0.0;
-    for (long k = 0; k < inner; ++k) a += L[k] * R[k * ldr];
+    for (long k = 0; k < inner; ++k) a += L[k * lsk] * R[k * ldr];
     O[0] = a;
 }
 
-/* the plain loops of pav_matmul */
-static void matmul_loops(const double *L, long lda, const double *R, long ldr, double *O,
-                         long ldo, long rows, long inner, long cols)
+/* the plain loops of pav_matmul, left[i lda + k lsk] */
+static inline __attribute__((always_inline)) void
+matmul_loops(const double *L, long lda, long lsk, const double *R, long ldr, double *O,
+             long ldo, long rows, long inner, long cols)
 {
     long i = 0;
     for (; i + 4 <= rows; i += 4) {
@@ -131,35 +150,68 @@ static void matmul_loops(const double *L, long lda, const double *R, long ldr, d
         double *o = O + i * ldo;
         long j = 0;
         for (; j + 2 * PAV_VL <= cols; j += 2 * PAV_VL)
-            block_4_2v(l, lda, R + j, ldr, o + j, ldo, inner);
-        for (; j + PAV_VL <= cols; j += PAV_VL) block_4_1v(l, lda, R + j, ldr, o + j, ldo, inner);
-        for (; j < cols; ++j) block_4_1(l, lda, R + j, ldr, o + j, ldo, inner);
+            block_4_2v(l, lda, lsk, R + j, ldr, o + j, ldo, inner);
+        for (; j + PAV_VL <= cols; j += PAV_VL) block_4_1v(l, lda, lsk, R + j, ldr, o + j, ldo, inner);
+#if PAV_VL == 4
+        for (; j + 2 <= cols; j += 2) block_4_h(l, lda, lsk, R + j, ldr, o + j, ldo, inner);
+#endif
+        for (; j < cols; ++j) block_4_1(l, lda, lsk, R + j, ldr, o + j, ldo, inner);
     }
     for (; i < rows; ++i) {
         const double *l = L + i * lda;
         double *o = O + i * ldo;
         long j = 0;
-        for (; j + 2 * PAV_VL <= cols; j += 2 * PAV_VL) block_1_2v(l, R + j, ldr, o + j, inner);
-        for (; j + PAV_VL <= cols; j += PAV_VL) block_1_1v(l, R + j, ldr, o + j, inner);
-        for (; j < cols; ++j) block_1_1(l, R + j, ldr, o + j, inner);
+        for (; j + 2 * PAV_VL <= cols; j += 2 * PAV_VL) block_1_2v(l, lsk, R + j, ldr, o + j, inner);
+        for (; j + PAV_VL <= cols; j += PAV_VL) block_1_1v(l, lsk, R + j, ldr, o + j, inner);
+        for (; j < cols; ++j) block_1_1(l, lsk, R + j, ldr, o + j, inner);
     }
+}
+
+/* matmul_loops for unit and step-2 strides along the left's rows (compiled for each) */
+static void loops_stride1(const double *L, long lda, const double *R, long ldr, double *O,
+                          long ldo, long rows, long inner, long cols)
+{
+    matmul_loops(L, lda, 1, R, ldr, O, ldo, rows, inner, cols);
+}
+static void loops_stride2(const double *L, long lda, const double *R, long ldr, double *O,
+                          long ldo, long rows, long inner, long cols)
+{
+    matmul_loops(L, lda, 2, R, ldr, O, ldo, rows, inner, cols);
 }
 
 /* A product (row-major, leading dimensions lda, ldr, ldo) through BLAS's dgemm (m->dgemm,
  * column-major: out^T = right^T left^T) when it has at least m->blas_min multiply-adds,
- * else through the plain loops. Returns 1 if BLAS computed it. */
+ * else through the plain loops. Returns 1 if BLAS computed it. Counts both kinds for
+ * pav_product_counts (a diagnostic for the kernel's report: which products of a step go
+ * where; it returns the counts since its last call and resets them, not thread-safe). */
+static long products_loops, products_blas;   /* counts for pav_product_counts */
+
+void pav_product_counts(long *loops, long *blas)
+{
+    *loops = products_loops;
+    *blas = products_blas;
+    products_loops = products_blas = 0;
+}
+
+static int uses_blas(const pav_model *m, long rows, long inner, long cols)
+{
+    return m->dgemm && rows > 0 && cols > 0 && inner > 0 && rows * inner * cols >= m->blas_min;
+}
+
 int pav_matmul(const pav_model *m, const double *L, long lda, const double *R, long ldr,
                double *O, long ldo, long rows, long inner, long cols)
 {
     if (rows <= 0 || cols <= 0) return 0;
-    if (m->dgemm && inner > 0 && rows * inner * cols >= m->blas_min) {
+    if (uses_blas(m, rows, inner, cols)) {
+        ++products_blas;
         const pav_dgemm_fn dgemm = (pav_dgemm_fn)m->dgemm;
         const double one = 1.0, zero = 0.0;
         const pav_blas_int M = cols, N = rows, K = inner, lr = ldr, ll = lda, lo = ldo;
         dgemm("N", "N", &M, &N, &K, &one, R, &lr, L, &ll, &zero, O, &lo, 1, 1);
         return 1;
     }
-    matmul_loops(L, lda, R, ldr, O, ldo, rows, inner, cols);
+    ++products_loops;
+    loops_stride1(L, lda, R, ldr, O, ldo, rows, inner, cols);
     return 0;
 }
 
@@ -179,6 +231,48 @@ static long stride_of(const long *idx, long n)
     for (long k = 2; k < n; ++k)
         if (idx[k] - idx[k - 1] != s) return 0;
     return s;
+}
+
+/* the folds and unfolds of the halved products, as functions so that restrict holds */
+/* p = a + b, q = a - b (n) */
+static void fold(const double *restrict a, const double *restrict b, double *restrict p,
+                 double *restrict q, long n)
+{
+    for (long j = 0; j < n; ++j) {
+        p[j] = a[j] + b[j];
+        q[j] = a[j] - b[j];
+    }
+}
+/* p[r] = a[r] + a[G-1-r], q[r] = a[r] - a[G-1-r] (r < G / 2) */
+static void fold_reversed(const double *restrict a, double *restrict p, double *restrict q,
+                          long G)
+{
+    for (long r = 0; r < G / 2; ++r) {
+        p[r] = a[r] + a[G - 1 - r];
+        q[r] = a[r] - a[G - 1 - r];
+    }
+}
+/* bottom = top - odd, then top = top + odd (n) */
+static void unfold(double *restrict top, double *restrict bottom, const double *restrict odd,
+                   long n)
+{
+    for (long j = 0; j < n; ++j) {
+        bottom[j] = top[j] - odd[j];
+        top[j] = top[j] + odd[j];
+    }
+}
+static void unfold_top(double *restrict top, const double *restrict odd, long n)
+{
+    for (long j = 0; j < n; ++j) top[j] = top[j] + odd[j];
+}
+/* row[G-1-r] = row[r] - odd[r], row[r] = row[r] + odd[r] (r < G / 2), and the middle */
+static void unfold_reversed(double *restrict row, const double *restrict odd, long G)
+{
+    const long half = G / 2;
+    double *restrict mirror = row + G - 1;
+    for (long r = 0; r < half; ++r) mirror[-r] = row[r] - odd[r];
+    for (long r = 0; r < half; ++r) row[r] = row[r] + odd[r];
+    if (G % 2) row[half] = row[half] + odd[half];
 }
 
 /* out (G, C) = S (G, M) @ c (M, C), S grid-major (synth_left). The even part is written
@@ -207,35 +301,31 @@ static void sym_synth_left(const pav_model *md, const struct sym_op *op, long G,
             for (long j = 0; j < C; ++j) gather[i * C + j] = c[op->idx_m[i] * C + j];
         matmul(md, op->m, gather, o, hh, op->Mm, C);
     }
-    for (long r = 0; r < hh; ++r) {
-        double *restrict top = out + r * C;
-        const double *restrict odd = o + r * C;
-        if (r < half) {
-            double *restrict bottom = out + (G - 1 - r) * C;
-            for (long j = 0; j < C; ++j) bottom[j] = top[j] - odd[j];
-        }
-        for (long j = 0; j < C; ++j) top[j] = top[j] + odd[j];
-    }
+    for (long r = 0; r < half; ++r) unfold(out + r * C, out + (G - 1 - r) * C, o + r * C, C);
+    if (hh > half) unfold_top(out + half * C, o + half * C, C);
 }
 
 /* out (C, G) = c (C, M) @ R (M, G), R mode-major (synth_right) */
 static void sym_synth_right(const pav_model *md, const struct sym_op *op, long G,
                             const double *c, double *out, long C, long M, double *work)
 {
-    const long hh = (G + 1) / 2, half = G / 2, Mp = op->Mp, Mm = op->Mm;
+    const long hh = (G + 1) / 2, Mp = op->Mp, Mm = op->Mm;
     double *cp = work, *cm = cp + C * Mp, *o = cm + C * Mm;
-    for (long i = 0; i < C; ++i) {
-        for (long k = 0; k < Mp; ++k) cp[i * Mp + k] = c[i * M + op->idx_p[k]];
-        for (long k = 0; k < Mm; ++k) cm[i * Mm + k] = c[i * M + op->idx_m[k]];
+    if (uses_blas(md, C, Mp, hh) || uses_blas(md, C, Mm, hh) || stride_of(op->idx_p, Mp) != 2
+        || stride_of(op->idx_m, Mm) != 2) {
+        for (long i = 0; i < C; ++i) {
+            for (long k = 0; k < Mp; ++k) cp[i * Mp + k] = c[i * M + op->idx_p[k]];
+            for (long k = 0; k < Mm; ++k) cm[i * Mm + k] = c[i * M + op->idx_m[k]];
+        }
+        pav_matmul(md, cp, Mp, op->p, hh, out, G, C, Mp, hh);   /* zeros if Mp = 0 */
+        pav_matmul(md, cm, Mm, op->m, hh, o, hh, C, Mm, hh);
+    } else {   /* the even and odd columns of c in place (the loops' left stride 2) */
+        ++products_loops;
+        loops_stride2(c + op->idx_p[0], M, op->p, hh, out, G, C, Mp, hh);
+        ++products_loops;
+        loops_stride2(c + op->idx_m[0], M, op->m, hh, o, hh, C, Mm, hh);
     }
-    pav_matmul(md, cp, Mp, op->p, hh, out, G, C, Mp, hh);   /* zeros if Mp = 0 */
-    pav_matmul(md, cm, Mm, op->m, hh, o, hh, C, Mm, hh);
-    for (long i = 0; i < C; ++i) {
-        double *restrict row = out + i * G;
-        const double *restrict odd = o + i * hh;
-        for (long r = 0; r < half; ++r) row[G - 1 - r] = row[r] - odd[r];
-        for (long r = 0; r < hh; ++r) row[r] = row[r] + odd[r];
-    }
+    for (long i = 0; i < C; ++i) unfold_reversed(out + i * G, o + i * hh, G);
 }
 
 /* out (M, C) = P (M, G) @ F (G, C), P mode-major (proj_left) */
@@ -245,14 +335,7 @@ static void sym_proj_left(const pav_model *md, const struct sym_op *op, long G,
     const long hh = (G + 1) / 2, half = G / 2;
     const long sp = stride_of(op->idx_p, op->Mp), sm = stride_of(op->idx_m, op->Mm);
     double *fp = work, *fm = fp + hh * C, *rp = fm + hh * C, *rm = rp + op->Mp * C;
-    for (long r = 0; r < half; ++r) {
-        const double *restrict a = F + r * C, *restrict b = F + (G - 1 - r) * C;
-        double *restrict p = fp + r * C, *restrict q = fm + r * C;
-        for (long j = 0; j < C; ++j) {
-            p[j] = a[j] + b[j];
-            q[j] = a[j] - b[j];
-        }
-    }
+    for (long r = 0; r < half; ++r) fold(F + r * C, F + (G - 1 - r) * C, fp + r * C, fm + r * C, C);
     if (hh > half)   /* the middle row of an odd grid: b = 0 */
         for (long j = 0; j < C; ++j) {
             fp[half * C + j] = F[half * C + j] + 0.0;
@@ -281,13 +364,10 @@ static void sym_proj_right(const pav_model *md, const struct sym_op *op, long G,
     const long hh = (G + 1) / 2, half = G / 2, Mp = op->Mp, Mm = op->Mm;
     double *fp = work, *fm = fp + R * hh, *rp = fm + R * hh, *rm = rp + R * Mp;
     for (long i = 0; i < R; ++i) {
-        const double *restrict row = H + i * G;
-        double *restrict p = fp + i * hh, *restrict q = fm + i * hh;
-        for (long r = 0; r < half; ++r) {
-            p[r] = row[r] + row[G - 1 - r];
-            q[r] = row[r] - row[G - 1 - r];
-        }
-        if (hh > half) {
+        const double *row = H + i * G;
+        double *p = fp + i * hh, *q = fm + i * hh;
+        fold_reversed(row, p, q, G);
+        if (hh > half) {   /* the middle column of an odd grid: b = 0 */
             p[half] = row[half] + 0.0;
             q[half] = row[half] - 0.0;
         }
@@ -317,6 +397,31 @@ static int projection_left_first(long M, long N, long G, long H)
 {
     const long hg = (G + 1) / 2, hh = (H + 1) / 2;
     return M * hg * H + M * hh * N <= G * hh * N + M * hg * N;
+}
+
+/* the moments m0..m5 (grid,) from the fields xx, yy, xy, w (grid,): the non-zero entries of the moment map (6, 8)
+ * of the powers (xx^2, yy^2, xy^2, w^2, xx^3, yy^3, xy^3, w^3); fmus/kernel checks the
+ * pattern */
+static void moments_of(const double *restrict mm, const double *restrict xx,
+                       const double *restrict yy, const double *restrict xy,
+                       const double *restrict w, double *restrict m0, double *restrict m1,
+                       double *restrict m2, double *restrict m3, double *restrict m4,
+                       double *restrict m5, long grid)
+{
+    const double a00 = mm[0], a01 = mm[1], a10 = mm[8], a11 = mm[9];
+    const double a24 = mm[16 + 4], a25 = mm[16 + 5], a34 = mm[24 + 4], a35 = mm[24 + 5];
+    const double a42 = mm[32 + 2], a46 = mm[32 + 6], a57 = mm[40 + 7];
+    for (long p = 0; p < grid; ++p) {
+        const double xx2 = xx[p] * xx[p], yy2 = yy[p] * yy[p], xy2 = xy[p] * xy[p];
+        const double w2 = w[p] * w[p];
+        const double xx3 = xx2 * xx[p], yy3 = yy2 * yy[p], xy3 = xy2 * xy[p], w3 = w2 * w[p];
+        m0[p] = a00 * xx2 + a01 * yy2;
+        m1[p] = a10 * xx2 + a11 * yy2;
+        m2[p] = a24 * xx3 + a25 * yy3;
+        m3[p] = a34 * xx3 + a35 * yy3;
+        m4[p] = a42 * xy2 + a46 * xy3;
+        m5[p] = a57 * w3;
+    }
 }
 
 /* bending, foundation (NM, NN): the exact projection of the nonlinear terms
@@ -357,27 +462,9 @@ static void nonlinear_full(const pav_model *m, const double *U, double *bending,
             matmul(m, tmp, m->synth_right + k * NN * ny1, fields + k * grid, nx1, NN, ny1);
         }
     }
-    /* the non-zero entries of the moment map (6, 8) of the powers
-     * (xx^2, yy^2, xy^2, w^2, xx^3, yy^3, xy^3, w^3); fmus/kernel checks the pattern */
-    const double *mm = m->moment_map;
-    const double a00 = mm[0], a01 = mm[1], a10 = mm[8], a11 = mm[9];
-    const double a24 = mm[16 + 4], a25 = mm[16 + 5], a34 = mm[24 + 4], a35 = mm[24 + 5];
-    const double a42 = mm[32 + 2], a46 = mm[32 + 6], a57 = mm[40 + 7];
-    const double *restrict xx = fields, *restrict yy = fields + grid;
-    const double *restrict xy = fields + 2 * grid, *restrict w = fields + 3 * grid;
-    double *restrict m0 = moments, *restrict m1 = m0 + grid, *restrict m2 = m1 + grid;
-    double *restrict m3 = m2 + grid, *restrict m4 = m3 + grid, *restrict m5 = m4 + grid;
-    for (long p = 0; p < grid; ++p) {
-        const double xx2 = xx[p] * xx[p], yy2 = yy[p] * yy[p], xy2 = xy[p] * xy[p];
-        const double w2 = w[p] * w[p];
-        const double xx3 = xx2 * xx[p], yy3 = yy2 * yy[p], xy3 = xy2 * xy[p], w3 = w2 * w[p];
-        m0[p] = a00 * xx2 + a01 * yy2;
-        m1[p] = a10 * xx2 + a11 * yy2;
-        m2[p] = a24 * xx3 + a25 * yy3;
-        m3[p] = a34 * xx3 + a35 * yy3;
-        m4[p] = a42 * xy2 + a46 * xy3;
-        m5[p] = a57 * w3;
-    }
+    moments_of(m->moment_map, fields, fields + grid, fields + 2 * grid, fields + 3 * grid,
+               moments, moments + grid, moments + 2 * grid, moments + 3 * grid,
+               moments + 4 * grid, moments + 5 * grid, grid);
     const int left = projection_left_first(NM, NN, nx1, ny1);
     for (long j = 0; j < 6; ++j) {
         double *target = (j == 0) ? bending : (j < 5) ? projected : foundation;

@@ -69,6 +69,7 @@ int pav_kernel_version(void);
 long pav_workspace_size(const pav_model *m);
 int pav_matmul(const pav_model *m, const double *L, long lda, const double *R, long ldr,
                double *O, long ldo, long rows, long inner, long cols);
+void pav_product_counts(long *loops, long *blas);
 int pav_step(const pav_model *m, long n, const double *U, const double *V,
              const double *A_prev, const double *X, const double *F, const double *sx,
              const double *sy, long n_loads, double *U_out, double *V_out, double *A_out,
