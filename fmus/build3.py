@@ -92,6 +92,11 @@ def build_fmu3(name: str, out_dir: str | Path, guid: uuid.UUID | None = None) ->
     saved_path = list(sys.path)
     try:
         shutil.copytree(PACKAGE_DIR, stage / package, ignore=_bundle_ignore)
+        # the compiled step kernels, as in the FMI 2.0 FMUs (fmus/build.py): used with
+        # VRCOSIM_KERNEL=c, else (or when they cannot be compiled here) numpy
+        from .kernel import ship
+
+        ship(stage / package)
         script = stage / f"{script_name}.py"
         script.write_text(SLAVE_SCRIPT3.format(name=name, guid=guid, package=package))
         raw = FmuBuilder.build_FMU(script, dest=out_dir, project_files=[stage / package])

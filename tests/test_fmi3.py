@@ -498,3 +498,44 @@ def test_fatal_paths_leave_the_interpreter_intact(fmu3, tmp_path):
                          capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "done"
+
+
+# ------------------------------------------------------------------ compiled kernel
+def _kernel_available() -> bool:
+    from vrcosim.fmus import kernel
+
+    return kernel.load_library() is not None
+
+
+@pytest.mark.skipif(not _kernel_available(), reason="no compiled pavement kernel here")
+def test_fmi3_pavement_ships_the_kernel_and_steps_like_the_fmi2_kernel(fmu3, fmu_paths,
+                                                                       monkeypatch):
+    """Pavement.fmu (FMI 3.0) carries the kernel library of every ISA variant and its
+    record, like the FMI 2.0 one; with VRCOSIM_KERNEL=c its bundled code takes the prebuilt
+    kernel and a jacobi run equals the FMI 2.0 kernel run bit for bit (the same library,
+    the same products)."""
+    from vrcosim.fmus import kernel
+
+    with zipfile.ZipFile(fmu3["Pavement"]) as z:
+        names = z.namelist()
+        record_name = [n for n in names if n.endswith("kernel/pavement_kernel_linux64.txt")]
+        assert len(record_name) == 1, names
+        record = z.read(record_name[0]).decode()
+        for isa in kernel.VARIANTS:
+            library = [n for n in names if n.endswith(f"kernel/pavement_kernel_linux64_{isa}.so")]
+            assert len(library) == 1 and z.read(library[0])[:4] == b"\x7fELF", isa
+    assert record.startswith("on: ") and f"sha256={kernel.source_hash()}" in record
+    scenario = load_scenario(None, ["simulation.stop_time=0.3"])
+    monkeypatch.setenv(kernel.ENV, "numpy")
+    plain = run_master("jacobi", scenario, fmu3)
+    monkeypatch.setenv(kernel.ENV, "c")
+    run2 = run_master("jacobi", scenario, fmu_paths)
+    run3 = run_master("jacobi", scenario, fmu3)
+    assert run2.info["fmus"]["pavement"]["kernel"].startswith("c: prebuilt")
+    assert run3.info["fmus"]["pavement"]["kernel"].startswith("c: prebuilt")
+    assert run3.stopped is None and len(run3) == 301
+    _columns_equal(run2, run3)
+    # the kernel did step the FMI 3.0 road: to rounding, not bit for bit, numpy's results
+    w_c, w_numpy = np.asarray(run3["pavement.w[1]"]), np.asarray(plain["pavement.w[1]"])
+    assert not np.array_equal(w_c, w_numpy)
+    assert np.abs(w_c - w_numpy).max() <= 1e-10 * np.abs(w_numpy).max()
