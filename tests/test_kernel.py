@@ -3,6 +3,7 @@ silent-but-warned numpy fallback; jacobi == monolithic bit for bit with the kern
 sides; the kernel shipped in Pavement.fmu."""
 from __future__ import annotations
 
+import ctypes
 import os
 import subprocess
 import sys
@@ -375,3 +376,151 @@ def test_kernel_step_with_dominant_nonlinear_terms_matches_numpy(monkeypatch, mo
     X_ref = model.internal_variable_step(unit.rk4, X, g_ref)
     assert np.abs(a - a_ref).max() <= 1e-14 * np.abs(a_ref).max()
     assert np.abs(X1 - X_ref).max() <= 1e-14 * np.abs(X_ref).max()
+
+
+# ------------------------------------------------------------------ BLAS for large products
+needs_blas = pytest.mark.skipif(kernel.find_blas()[0] is None,
+                                reason=f"no BLAS: {kernel.find_blas()[1]}")
+
+_I64 = ctypes.POINTER(ctypes.c_longlong)
+_DGEMM = ctypes.CFUNCTYPE(None, ctypes.c_char_p, ctypes.c_char_p, _I64, _I64, _I64,
+                          ctypes.c_void_p, ctypes.c_void_p, _I64, ctypes.c_void_p, _I64,
+                          ctypes.c_void_p, ctypes.c_void_p, _I64, ctypes.c_size_t,
+                          ctypes.c_size_t)
+
+
+def _product_shapes(compiled) -> list[tuple[int, int, int]]:
+    """(rows, inner, cols) of every matrix product of one step, recorded by a stand-in
+    dgemm that takes all of them (the step's results are then not used)."""
+    shapes = []
+
+    def record(ta, tb, m, n, k, *rest):
+        shapes.append((n[0], k[0], m[0]))   # column-major m, n = the product's cols, rows
+
+    stand_in = _DGEMM(record)
+    s = compiled.struct
+    saved = s.dgemm, s.blas_min
+    s.dgemm, s.blas_min = ctypes.cast(stand_in, ctypes.c_void_p).value, 0
+    try:
+        compiled.count_products()
+    finally:
+        s.dgemm, s.blas_min = saved
+    return shapes
+
+
+def _one_step(compiled, model, seed=3):
+    rng = np.random.default_rng(seed)
+    U, V = rng.standard_normal((2,) + model.k_linear.shape) * np.array([3e-3, 1e-2])[:, None, None]
+    X = rng.standard_normal((2,) + U.shape) * 1e3
+    F = np.array([4e4, 3e4, 5e4, 4.5e4])
+    shapes = model.shapes_at([100.0, 250.0, 300.0, 517.0], [3.0, 11.0, 13.5, 20.0])
+    out = compiled.step(1, U, V, np.zeros_like(U), X, F, shapes.sx, shapes.sy)
+    return (U, V, X, F, shapes), tuple(x.copy() for x in out)
+
+
+@needs_kernel
+@needs_blas
+def test_blas_product_equals_numpy_with_leading_dimensions():
+    """pav_matmul through numpy's dgemm on sub-blocks of larger arrays (lda, ldr, ldo
+    larger than the block), and through the loops, against numpy's @."""
+    lib = kernel.load_library()
+    rng = np.random.default_rng(7)
+    big_l, big_r = rng.standard_normal((40, 30)), rng.standard_normal((25, 50))
+    left, right = big_l[:37, :23], big_r[:23, :41]
+    for threshold, expected in ((0, 1), (10 ** 9, 0)):
+        out = np.full((37, 45), np.nan)
+        probe = kernel._Model()
+        probe.dgemm, probe.blas_min = kernel.find_blas()[0], threshold
+        used = lib.pav_matmul(ctypes.byref(probe), big_l.ctypes.data, 30, big_r.ctypes.data, 50,
+                              out.ctypes.data, 45, 37, 23, 41)
+        assert used == expected
+        reference = left @ right
+        assert np.abs(out[:, :41] - reference).max() <= 1e-14 * np.abs(reference).max()
+        assert np.isnan(out[:, 41:]).all()      # nothing written past the block
+
+
+@needs_kernel
+@needs_blas
+def test_blas_threshold_decides_each_product_by_its_multiply_adds(monkeypatch):
+    """With "auto" exactly the products of >= BLAS_MIN multiply-adds go to BLAS (their
+    shapes recorded independently); "on" sends all, "off" none; the report says so."""
+    monkeypatch.setenv(kernel.ENV, "c")
+    monkeypatch.delenv(kernel.BLAS_ENV, raising=False)
+    unit = PavementUnit(PavementParams(NM=40, NN=20))
+    shapes = _product_shapes(unit.kernel)
+    large = sum(r * k * c >= kernel.BLAS_MIN for r, k, c in shapes)
+    assert 0 < large < len(shapes)          # 40x20 has products on both sides
+    assert unit.kernel.count_products() == (len(shapes) - large, large)
+    assert unit.kernel.blas_report.startswith(f"blas: {large} of the {len(shapes)} products")
+    assert "products: blas:" in kernel.kernel_report()
+    small = PavementUnit(PavementParams())  # 10x10: every product is small
+    assert max(r * k * c for r, k, c in _product_shapes(small.kernel)) < kernel.BLAS_MIN
+    assert small.kernel.count_products()[1] == 0
+    assert small.kernel.blas_report.startswith("loops: all ")
+    monkeypatch.setenv(kernel.BLAS_ENV, "on")
+    assert PavementUnit(PavementParams()).kernel.count_products() == (0, len(_product_shapes(small.kernel)))
+    monkeypatch.setenv(kernel.BLAS_ENV, "off")
+    off = PavementUnit(PavementParams(NM=40, NN=20)).kernel
+    assert off.count_products() == (len(shapes), 0) and off.struct.dgemm is None
+    assert off.blas_report == f"loops: ${kernel.BLAS_ENV}=off"
+    self_unit = PavementUnit(PavementParams(modal_coupling="self"))
+    assert self_unit.kernel.blas_report.startswith("loops: no matrix products")
+
+
+@needs_kernel
+@needs_blas
+@pytest.mark.parametrize("modes", [(40, 20), (25, 23)])
+def test_blas_and_loop_paths_agree_with_numpy_and_each_other(monkeypatch, modes):
+    """One step with dominant nonlinear terms, above the threshold: each path (all
+    products through BLAS, the threshold, none) within 1e-12 of numpy and of each other."""
+    monkeypatch.setenv(kernel.ENV, "c")
+    params = PavementParams(NM=modes[0], NN=modes[1], beta5=300.0, beta6=3e4, beta7=1e4)
+    results = {}
+    for choice in kernel.BLAS_CHOICES:
+        monkeypatch.setenv(kernel.BLAS_ENV, choice)
+        unit = PavementUnit(params)
+        assert unit.kernel.halved
+        loops, blas = unit.kernel.count_products()
+        assert (blas > 0) == (choice != "off") and (loops > 0) == (choice != "on"), choice
+        inputs, results[choice] = _one_step(unit.kernel, unit.model)
+    model = unit.model
+    U, V, X, F, shapes = inputs
+    force, _ = model.internal_force(U)
+    assert np.abs(force - model.k_linear * U).max() > 0.2 * np.abs(force).max()
+    a_ref, g_ref = model.acceleration(U, V, X, model.modal_load(F, shapes))
+    X_ref = model.internal_variable_step(unit.rk4, X, g_ref)
+    for choice, (U1, V1, a, X1) in results.items():
+        assert np.abs(a - a_ref).max() <= 1e-12 * np.abs(a_ref).max(), choice
+        assert np.abs(X1 - X_ref).max() <= 1e-12 * np.abs(X_ref).max(), choice
+        for other, values in results.items():
+            for mine, theirs in zip((U1, V1, a, X1), values):
+                assert np.abs(mine - theirs).max() <= 1e-12 * np.abs(theirs).max(), (choice, other)
+    assert not np.array_equal(results["on"][2], results["off"][2])   # two different paths
+
+
+@needs_kernel
+@needs_blas
+def test_kernel_unit_with_blas_agrees_with_numpy_over_300_steps(monkeypatch):
+    monkeypatch.setenv(kernel.BLAS_ENV, "on")
+    CONFIGURATIONS["40x20"] = {"NM": 40, "NN": 20}
+    try:
+        _compare_unit(monkeypatch, "40x20", 300)
+    finally:
+        del CONFIGURATIONS["40x20"]
+
+
+@needs_kernel
+def test_without_blas_the_kernel_takes_its_loops(monkeypatch):
+    monkeypatch.setenv(kernel.ENV, "c")
+    monkeypatch.delenv(kernel.BLAS_ENV, raising=False)
+    monkeypatch.setattr(kernel, "_BLAS", None)
+    monkeypatch.setattr(kernel, "_openblas_candidates", lambda: [])
+    unit = PavementUnit(PavementParams(NM=40, NN=20))
+    assert unit.kernel.struct.dgemm is None and unit.kernel.count_products()[1] == 0
+    assert unit.kernel.blas_report == "loops: no OpenBLAS bundled with numpy (numpy.libs)"
+
+
+def test_an_unknown_blas_choice_names_the_variable(monkeypatch):
+    monkeypatch.setenv(kernel.BLAS_ENV, "mkl")
+    with pytest.raises(ValueError, match=r"VRCOSIM_KERNEL_BLAS.*'mkl'"):
+        kernel.blas_choice()

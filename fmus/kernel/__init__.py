@@ -281,7 +281,7 @@ BLAS_SYMBOLS = ("scipy_dgemm_64_", "dgemm_64_")
 #: multiply-adds (rows x inner x cols) from which a product goes to BLAS with "auto":
 #: measured crossover of the kernel's loops and OpenBLAS's dgemm on single products of
 #: the kernel's shapes (benchmarks/bench_kernel.py --crossover, docs/performance.md)
-BLAS_MIN = 40000
+BLAS_MIN = 30000
 
 _BLAS = None    # (address or None, description), once looked up
 
