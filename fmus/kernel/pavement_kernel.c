@@ -521,21 +521,77 @@ static void internal_variable_step(const pav_model *m, const double *X, const do
         }
 }
 
-/* q_out, v_out from (q, v, a_prev) and a (QuickDirect.advance) */
-static void zhai_advance(const pav_model *m, long n, const double *q, const double *v,
-                         const double *a_prev, const double *a, double *q_out, double *v_out)
+/* The element-wise part of the step, fused into one pass over the modes: the force and
+ * g = topping / E1 at U (internal_force; bending, foundation from nonlinear_full when
+ * "full" and nonlinear), the acceleration, the quick-direct advance and the
+ * internal-variable step, with g at the midpoint for "self" (for "full" at the midpoint,
+ * do_x = 0 and the caller steps X after a second projection). The flags are parameters
+ * so that each configuration that pav_step names by constants is compiled as its own
+ * branch-free (vectorized) loop; the expressions are those of the separate functions. */
+static inline __attribute__((always_inline)) void
+step_elements(const pav_model *m, int first, int nonlinear, int full, int visco, int mid,
+              int do_x, const double *restrict U, const double *restrict V,
+              const double *restrict A_prev, const double *restrict X,
+              const double *restrict load, const double *restrict bending,
+              const double *restrict foundation, double *restrict U_out,
+              double *restrict V_out, double *restrict A_out, double *restrict X_out)
 {
     const long mn = m->NM * m->NN;
-    const double h = m->h;
+    const double *restrict kl = m->k_linear, *restrict kt = m->k_plate_top;
+    const double *restrict k2 = m->k2_self, *restrict k3 = m->k3_self;
+    const double *restrict k3t = m->k3_self_top;
+    const double mass = m->mass, damping = m->damping, E1 = m->E1, h = m->h;
+    const double half_h2 = m->half_h2, cq_now = m->cq_now, cq_prev = m->cq_prev;
+    const double cv_now = m->cv_now, cv_prev = m->cv_prev;
+    const double gain0 = m->gain[0], gain1 = m->gain[1];
+    const double modulus0 = m->modulus[0], modulus1 = m->modulus[1];
     for (long i = 0; i < mn; ++i) {
-        if (n == 0) {
-            q_out[i] = q[i] + v[i] * h + m->half_h2 * a[i];
-            v_out[i] = v[i] + h * a[i];
-        } else {
-            q_out[i] = q[i] + v[i] * h + m->cq_now * a[i] - m->cq_prev * a_prev[i];
-            v_out[i] = v[i] + m->cv_now * a[i] - m->cv_prev * a_prev[i];
+        const double u = U[i];
+        double topping = kt[i] * u;
+        double f = kl[i] * u;
+        if (nonlinear) {
+            if (full) {
+                topping = topping + bending[i];
+                f = f + bending[i] + foundation[i];
+            } else {
+                const double u2 = u * u;
+                topping = topping + (k2[i] + k3t[i] * u) * u2;
+                f = f + (k2[i] + k3[i] * u) * u2;
+            }
         }
+        double rhs = load[i] - damping * V[i] - f;
+        if (visco) rhs = rhs - X[i] - X[mn + i];
+        const double a = rhs / mass;
+        A_out[i] = a;
+        double q;
+        if (first) {
+            q = u + V[i] * h + half_h2 * a;
+            V_out[i] = V[i] + h * a;
+        } else {
+            q = u + V[i] * h + cq_now * a - cq_prev * A_prev[i];
+            V_out[i] = V[i] + cv_now * a - cv_prev * A_prev[i];
+        }
+        U_out[i] = q;
+        if (!do_x) continue;
+        if (mid && visco) {   /* "self": the topping at (U_n + U_{n+1}) / 2 */
+            const double um = 0.5 * (u + q);
+            topping = kt[i] * um;
+            if (nonlinear) {
+                const double u2 = um * um;
+                topping = topping + (k2[i] + k3t[i] * um) * u2;
+            }
+        }
+        const double g = topping / E1;
+        const double x1 = X[i], x2 = X[mn + i];
+        X_out[i] = visco ? x1 + gain0 * (x1 + modulus0 * g) : x1;
+        X_out[mn + i] = visco ? x2 + gain1 * (x2 + modulus1 * g) : x2;
     }
+}
+
+/* row += s * ft (n) */
+static void accumulate(double *restrict row, double s, const double *restrict ft, long n)
+{
+    for (long b = 0; b < n; ++b) row[b] += s * ft[b];
 }
 
 /* One internal step. Inputs: the state (U, V, A_prev (NM, NN), X (2, NM, NN)) at step n,
@@ -548,32 +604,40 @@ int pav_step(const pav_model *m, long n, const double *U, const double *V,
              double *X_out)
 {
     const long NM = m->NM, NN = m->NN, mn = NM * NN;
-    double *load = m->work, *force = load + mn, *g = force + mn, *mid = g + mn;
-    double *inner = mid + mn;   /* 2 mn + the full projection's workspace */
+    double *load = m->work, *g = load + 2 * mn, *mid_u = g + mn;
+    double *inner = mid_u + mn;   /* 2 mn + the full projection's workspace */
     /* modal load: sx'.T @ (F[:, None] * sy') */
+    double *ft = mid_u;   /* (NN,): F_l t_b of one load, before mid_u is needed */
     for (long i = 0; i < mn; ++i) load[i] = 0.0;
     for (long l = 0; l < n_loads; ++l) {
+        for (long b = 0; b < NN; ++b) {
+            double t = sy[l * NN + b];
+            if (m->has_patch) t = t * m->patch_y[b];
+            ft[b] = F[l] * t;
+        }
         for (long a = 0; a < NM; ++a) {
             double s = sx[l * NM + a];
             if (m->has_patch) s = s * m->patch_x[a];
-            for (long b = 0; b < NN; ++b) {
-                double t = sy[l * NN + b];
-                if (m->has_patch) t = t * m->patch_y[b];
-                load[a * NN + b] += s * (F[l] * t);
-            }
+            accumulate(load + a * NN, s, ft, NN);
         }
     }
-    internal_force(m, U, force, g, inner);
-    for (long i = 0; i < mn; ++i) {
-        double rhs = load[i] - m->damping * V[i] - force[i];
-        if (m->viscoelastic) rhs = rhs - X[i] - X[mn + i];
-        A_out[i] = rhs / m->mass;
+    const int nonlinear = m->nonlinear != 0, full = m->full != 0, visco = m->viscoelastic != 0;
+    const int mid = m->midpoint && visco, first = n == 0;
+    double *bending = inner, *foundation = inner + mn;
+    if (nonlinear && full) nonlinear_full(m, U, bending, foundation, inner + 2 * mn);
+    if (!first && nonlinear && visco && !mid && !full)          /* the default "self" */
+        step_elements(m, 0, 1, 0, 1, 0, 1, U, V, A_prev, X, load, bending, foundation,
+                      U_out, V_out, A_out, X_out);
+    else if (!first && nonlinear && visco && !mid && full)      /* the default "full" */
+        step_elements(m, 0, 1, 1, 1, 0, 1, U, V, A_prev, X, load, bending, foundation,
+                      U_out, V_out, A_out, X_out);
+    else
+        step_elements(m, first, nonlinear, full, visco, mid, !(mid && full), U, V, A_prev, X,
+                      load, bending, foundation, U_out, V_out, A_out, X_out);
+    if (mid && full) {   /* g at the midpoint through a second projection */
+        for (long i = 0; i < mn; ++i) mid_u[i] = 0.5 * (U[i] + U_out[i]);
+        internal_force(m, mid_u, NULL, g, inner);
+        internal_variable_step(m, X, g, X_out);
     }
-    zhai_advance(m, n, U, V, A_prev, A_out, U_out, V_out);
-    if (m->midpoint && m->viscoelastic) {
-        for (long i = 0; i < mn; ++i) mid[i] = 0.5 * (U[i] + U_out[i]);
-        internal_force(m, mid, NULL, g, inner);
-    }
-    internal_variable_step(m, X, g, X_out);
     return 0;
 }
