@@ -5,9 +5,13 @@ default. The kernel is **opt-in**: ``VRCOSIM_KERNEL=c`` in the environment of th
 that steps the unit (the orchestrator for in-process units and the monolithic solver; the
 FMU's process, which inherits it, for Pavement.fmu). ``VRCOSIM_KERNEL`` unset or
 ``numpy`` keeps numpy, whose results are bit for bit those of the project without a
-kernel. The kernel's matrix products are plain loops while numpy's go through BLAS, so
-its results agree with numpy to rounding (<= 1e-12 relative over 20 s, tests/test_kernel.py)
-but not bit for bit; this is why it is not the default (docs/performance.md).
+kernel. The kernel's matrix products are register-blocked loops, and for those of at
+least :data:`BLAS_MIN` multiply-adds numpy's own OpenBLAS dgemm (found at set-up,
+:func:`find_blas`; ``$VRCOSIM_KERNEL_BLAS=auto|off|on``), and it takes the two-sided
+products of the "full" projection in the cheaper order, so its results agree with numpy
+to rounding (<= 1e-12 relative over 20 s, tests/test_kernel.py) but not bit for bit; this
+is why it is not the default (docs/performance.md). Which products of a step go to BLAS
+is the ``products:`` part of :func:`kernel_report` (and ``PavementKernel.blas_report``).
 
 Where the library comes from, in this order:
 
