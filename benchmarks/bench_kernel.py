@@ -190,7 +190,7 @@ def crossover(repeat: int) -> None:
             sizes.setdefault(shape, set()).add(f"{NM}x{NN}")
 
     def clock(shape, blas: bool, reps: int) -> float:
-        rows, inner, cols = shape
+        rows, inner, cols = shape   # rows = 0: an empty call (its ctypes overhead)
         rng = np.random.default_rng(0)
         left, right = rng.standard_normal((max(rows, 1), inner)), rng.standard_normal((inner, cols))
         out = np.zeros((max(rows, 1), cols))
@@ -206,13 +206,14 @@ def crossover(repeat: int) -> None:
     for shape in sorted(sizes, key=lambda s: s[0] * s[1] * s[2]):
         madds = shape[0] * shape[1] * shape[2]
         reps = max(200, int(4e6 / madds))
-        loops, blas = [], []
-        for _ in range(repeat):
-            empty = clock((0, 1, 1), False, reps)
-            loops.append(clock(shape, False, reps) - empty)
-            blas.append(clock(shape, True, reps) - empty)
-        print(f"{'%d x %d x %d' % shape:>20s} {madds:8d} {min(loops):9.3f} {min(blas):9.3f} "
-              f"{min(loops) / min(blas):11.2f}  {','.join(sorted(sizes[shape]))}", flush=True)
+        empty, loops, blas = [], [], []
+        for _ in range(repeat):     # interleaved; the minima less the empty call's minimum
+            empty.append(clock((0, 1, 1), False, reps))
+            loops.append(clock(shape, False, reps))
+            blas.append(clock(shape, True, reps))
+        t_loops, t_blas = min(loops) - min(empty), min(blas) - min(empty)
+        print(f"{'%d x %d x %d' % shape:>20s} {madds:8d} {t_loops:9.3f} {t_blas:9.3f} "
+              f"{t_loops / t_blas:11.2f}  {','.join(sorted(sizes[shape]))}", flush=True)
 
 
 def main() -> None:

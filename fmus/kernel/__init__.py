@@ -283,8 +283,10 @@ BLAS_CHOICES = ("auto", "off", "on")
 #: numpy 1.x: openblas64_), looked up in this order
 BLAS_SYMBOLS = ("scipy_dgemm_64_", "dgemm_64_")
 #: multiply-adds (rows x inner x cols) from which a product goes to BLAS with "auto":
-#: measured crossover of the kernel's loops and OpenBLAS's dgemm on single products of
-#: the kernel's shapes (benchmarks/bench_kernel.py --crossover, docs/performance.md)
+#: measured crossover of the kernel's avx2 loops and OpenBLAS 0.3.31's dgemm (one thread)
+#: on the products of the kernel's steps (benchmarks/bench_kernel.py --crossover): loops
+#: as fast or faster up to ~25000 (the 61x20x20 products of 40x20: loops/dgemm 0.9-1.2 in
+#: four runs), dgemm 1.2-1.6x faster from ~38000 (122x10x31) and 1.3-2x at 100x30's ~2e5
 BLAS_MIN = 30000
 
 _BLAS = None    # (address or None, description), once looked up
