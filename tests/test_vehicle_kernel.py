@@ -12,7 +12,6 @@ import pytest
 
 import vrcosim
 from vrcosim.fmus import build, kernel
-from vrcosim.fmus.kernel import vehicle as vehicle_kernel_module
 from vrcosim.fmus.pavement.model import PavementParams
 from vrcosim.fmus.vehicle.model import VehicleParams
 from vrcosim.fmus.vehicle.unit import VehicleUnit
@@ -124,7 +123,7 @@ def test_vehicle_kernel_is_off_by_default(monkeypatch):
 def test_no_compiler_falls_back_to_numpy_with_one_warning(monkeypatch, tmp_path):
     monkeypatch.setattr(kernel, "_LIBRARY", None)
     monkeypatch.setattr(kernel, "_LIBRARY_VARIANT", None)
-    monkeypatch.setattr(vehicle_kernel_module, "_WARNED", False)
+    monkeypatch.setattr(kernel, "_WARNED", False)
     monkeypatch.setattr(kernel, "prebuilt_path", lambda isa: tmp_path / f"absent-{isa}.so")
     monkeypatch.setenv("VRCOSIM_FMU_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(build, "_find_compiler", lambda: None)

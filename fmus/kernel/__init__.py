@@ -52,7 +52,7 @@ __all__ = ["ENV", "ISA_ENV", "SOURCE", "FLAGS", "VARIANTS", "PREBUILT_RECORD", "
            "variant", "prebuilt_path",
            "load_library", "compile_library", "PavementKernel", "pavement_kernel",
            "kernel_report", "bundled_report", "source_hash", "ship", "BLAS_ENV", "BLAS_MIN",
-           "blas_choice", "find_blas"]
+           "blas_choice", "find_blas", "choose"]
 
 #: environment variable that selects the step kernel ("numpy", the default, or "c")
 ENV = "VRCOSIM_KERNEL"
@@ -379,11 +379,49 @@ def kernel_report() -> str:
     return _REPORT
 
 
-def _warn_once(why: str) -> None:
+def _warn_once(what: str, why: str) -> None:
+    """The one warning per process that a compiled kernel (``what``) is not used."""
     global _WARNED
     if not _WARNED:
         _WARNED = True
-        warnings.warn(f"the compiled pavement kernel is not used ({why}); stepping with numpy", RuntimeWarning, stacklevel=3)
+        warnings.warn(f"the compiled {what} kernel is not used ({why}); stepping with numpy",
+                      RuntimeWarning, stacklevel=4)
+
+
+def choose(what: str, build, declined=(ValueError,)):
+    """Return ``(build(library), "c")`` if ``$VRCOSIM_KERNEL`` asks for the compiled
+    kernel and the library loads, else ``(None, "numpy")``.
+
+    The one choice every kernel makes (the pavement's, the vehicle's, the coupled step):
+    one warning per process when ``c`` was asked for but is unavailable, when the
+    variable's value is not understood, or when ``build`` raises one of ``declined`` (a
+    configuration the kernel does not cover).
+
+    Parameters
+    ----------
+    what : str
+        The kernel's name in the warning ("pavement", "vehicle").
+    build : callable
+        ``build(library) -> kernel`` with the loaded ctypes library.
+    """
+    try:
+        choice = requested()
+    except ValueError as err:
+        _warn_once(what, str(err))
+        return None, "numpy"
+    if choice == "numpy":
+        if _LIBRARY is None:
+            _set_report(f"numpy: ${ENV} is unset or numpy (the default)")
+        return None, "numpy"
+    lib = load_library()
+    if lib is None:
+        _warn_once(what, _REPORT)
+        return None, "numpy"
+    try:
+        return build(lib), "c"
+    except declined as err:
+        _warn_once(what, str(err))
+        return None, "numpy"
 
 
 class _Model(ctypes.Structure):
@@ -605,30 +643,14 @@ class PavementKernel:
 
 
 def pavement_kernel(model, zhai, rk4, reuse_buffers: bool = False):
-    """Return ``(kernel, path)``: a :class:`PavementKernel` and ``"c"`` if
-    ``$VRCOSIM_KERNEL`` asks for it and the library loads, else ``(None, "numpy")``
-    (with one warning per process when ``c`` was asked for but is unavailable, or the
-    variable's value is not understood)."""
-    try:
-        choice = requested()
-    except ValueError as err:
-        _warn_once(str(err))
-        return None, "numpy"
-    if choice == "numpy":
-        if _LIBRARY is None:
-            _set_report(f"numpy: ${ENV} is unset or numpy (the default)")
-        return None, "numpy"
-    lib = load_library()
-    if lib is None:
-        _warn_once(_REPORT)
-        return None, "numpy"
-    try:
+    """Return ``(kernel, path)``: a :class:`PavementKernel` and ``"c"``, or
+    ``(None, "numpy")`` (see :func:`choose`)."""
+    def build(lib):
         compiled = PavementKernel(model, zhai, rk4, lib, reuse_buffers)
         _set_report(f"{_REPORT.split('; products: ')[0]}; products: {compiled.blas_report}")
-        return compiled, "c"
-    except ValueError as err:   # a configuration the kernel does not cover
-        _warn_once(str(err))
-        return None, "numpy"
+        return compiled
+
+    return choose("pavement", build)
 
 
 def ship(package_dir: Path) -> str:

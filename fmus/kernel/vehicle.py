@@ -15,11 +15,10 @@ so co-simulation at h = dt and the monolithic solution stay equal bit for bit.
 from __future__ import annotations
 
 import ctypes
-import warnings
 
 import numpy as np
 
-from . import load_library, requested
+from . import choose
 
 __all__ = ["VehicleKernel", "vehicle_kernel", "VehModel", "MAX_WHEELS", "KERNEL_VERSION"]
 
@@ -30,7 +29,6 @@ KERNEL_VERSION = 1
 
 #: how many output blocks VehicleKernel.outputs uses in turn
 OUTPUT_BUFFERS = 4
-_WARNED = False
 _P = ctypes.c_void_p
 
 
@@ -200,34 +198,8 @@ class VehicleKernel:
         return values
 
 
-def _warn_once(why: str) -> None:
-    global _WARNED
-    if not _WARNED:
-        _WARNED = True
-        warnings.warn(f"the compiled vehicle kernel is not used ({why}); stepping with numpy",
-                      RuntimeWarning, stacklevel=3)
-
-
 def vehicle_kernel(params, zhai, t0: float = 0.0):
-    """Return ``(kernel, path)``: a :class:`VehicleKernel` and ``"c"`` if
-    ``$VRCOSIM_KERNEL`` asks for it and the library loads, else ``(None, "numpy")``
-    (with one warning per process when ``c`` was asked for but is unavailable, or the
-    variable's value is not understood)."""
-    from . import kernel_report
-
-    try:
-        choice = requested()
-    except ValueError as err:
-        _warn_once(str(err))
-        return None, "numpy"
-    if choice == "numpy":
-        return None, "numpy"
-    lib = load_library()
-    if lib is None:
-        _warn_once(kernel_report())
-        return None, "numpy"
-    try:
-        return VehicleKernel(params, zhai, lib, t0), "c"
-    except (ValueError, AttributeError) as err:   # a configuration or library it lacks
-        _warn_once(str(err))
-        return None, "numpy"
+    """Return ``(kernel, path)``: a :class:`VehicleKernel` and ``"c"``, or
+    ``(None, "numpy")`` (see :func:`fmus.kernel.choose`)."""
+    return choose("vehicle", lambda lib: VehicleKernel(params, zhai, lib, t0),
+                  declined=(ValueError, AttributeError))  # a configuration or library it lacks
