@@ -168,10 +168,19 @@ class UnitAdapter:
         self.unit_valid = True
         self.stale = False                   # parameters changed since self.unit was built
         self._out: dict[str, Any] | None = None
+        #: output name -> its values as a list of plain floats, for the snapshot self._out
+        #: (reset with it by :meth:`outputs`)
+        self._flat: dict[str, list[float]] = {}
         self.code_origin = f"{unit_cls.__module__} {inspect.getfile(unit_cls)}"
         #: value reference -> (unit key, index) of every Real output and input (fast paths)
         self._real_outputs: dict[int, tuple[str, int | None]] = {}
         self._real_inputs: dict[int, tuple[str, int | None]] = {}
+        #: Real output name -> number of elements (1 for a scalar)
+        self._output_sizes: dict[str, int] = {}
+        #: tuple of value references -> precomputed plan of get_real / set_real
+        #: (``None``: not all of them are Real outputs / inputs, the exporter's own path)
+        self._get_plans: dict[tuple, Any] = {}
+        self._set_plans: dict[tuple, Any] = {}
         for var in table:
             self._register(var)
         self._slow_get_real = getattr(slave, backend.get_real)
@@ -262,37 +271,92 @@ class UnitAdapter:
         self.slave.register_variable(sv, nested=False)
         if var.kind == "Real" and var.causality == "output":
             self._real_outputs[sv.value_reference] = (base, index)
+            self._output_sizes[base] = max(self._output_sizes.get(base, 1),
+                                           1 if index is None else index + 1)
         elif var.kind == "Real" and var.causality == "input":
             self._real_inputs[sv.value_reference] = (base, index)
 
     # ---------------------------------------------------------- fast paths
     def get_real(self, vrs) -> list[float]:
         """fmi2GetReal/fmi3GetFloat64: outputs from one :meth:`outputs` snapshot; others as
-        the exporter does."""
-        table = self._real_outputs
+        the exporter does.
+
+        The plan of a list of value references (which outputs, in which order) is made
+        once and cached; each output is converted to plain floats once per snapshot
+        (``tolist``), so a read costs one computation per output group it needs.
+        """
+        key = tuple(vrs)
         try:
-            keys = [table[vr] for vr in vrs]
+            plan = self._get_plans[key]
         except KeyError:
+            plan = self._get_plans[key] = self._plan_get(key)
+        if plan is None:
             return self._slow_get_real(vrs)
-        out = self.outputs()
-        return [float(out[base]) if index is None else float(out[base][index])
-                for base, index in keys]
+        names, picks = plan
+        out = self._out
+        if out is None:
+            out = self.outputs()
+        flat = self._flat
+        if len(names) == 1:
+            values = flat.get(names[0])
+            if values is None:
+                values = flat[names[0]] = _floats(out[names[0]])
+        else:
+            values = []
+            for name in names:
+                part = flat.get(name)
+                if part is None:
+                    part = flat[name] = _floats(out[name])
+                values += part
+        if picks is None:
+            return list(values) if len(names) == 1 else values
+        return [values[i] for i in picks]
+
+    def _plan_get(self, key: tuple):
+        """``(output names, positions)`` of :meth:`get_real` for the references ``key``:
+        the values are the concatenated lists of the names, picked at the positions
+        (``None``: all of them in order); ``None`` if one is not a Real output."""
+        table = self._real_outputs
+        if not key or any(vr not in table for vr in key):
+            return None
+        names: list[str] = []
+        offset: dict[str, int] = {}
+        total = 0
+        for vr in key:
+            base = table[vr][0]
+            if base not in offset:
+                names.append(base)
+                offset[base] = total
+                total += self._output_sizes[base]
+        picks = [offset[base] + (0 if index is None else index)
+                 for base, index in (table[vr] for vr in key)]
+        return tuple(names), (None if picks == list(range(total)) else picks)
 
     def set_real(self, vrs, values) -> None:
         """fmi2SetReal/fmi3SetFloat64: inputs straight into the unit; parameters as the
         exporter does."""
-        table = self._real_inputs
+        key = tuple(vrs)
         try:
-            keys = [table[vr] for vr in vrs]
+            plan = self._set_plans[key]
         except KeyError:
+            plan = self._set_plans[key] = self._plan_set(key)
+        if plan is None:
             return self._slow_set_real(vrs, values)
-        inputs = self.unit.inputs
         if not self.initialized:
-            for key, value in zip(keys, values):
-                self.pending[key] = value
-        for (base, index), value in zip(keys, values):
+            for k, value in zip(plan[1], values):
+                self.pending[k] = value
+        inputs = self.unit.inputs
+        for (base, index), value in zip(plan[1], values):
             inputs[base][index] = value
         self._out = None
+
+    def _plan_set(self, key: tuple):
+        """``(key, [(input name, index)])`` of :meth:`set_real`, or ``None`` if one of the
+        references is not a Real input."""
+        table = self._real_inputs
+        if not key or any(vr not in table for vr in key):
+            return None
+        return key, [table[vr] for vr in key]
 
     def _param_getter(self, field: str, index: int | None) -> Callable[[], Any]:
         if index is None:
@@ -377,6 +441,7 @@ class UnitAdapter:
                 out = {k: np.full_like(np.asarray(v, dtype=float), math.nan)
                        for k, v in self.unit.outputs().items()}
             self._out = out
+            self._flat = {}
         return out
 
     # ------------------------------------------------------------ FMI calls
@@ -489,6 +554,16 @@ class UnitAdapter:
         self.initialized = bool(state["initialized"])
         self.stale = False
         self._out = None
+
+
+def _floats(value) -> list[float]:
+    """An output's value (array or scalar) as a list of plain floats, as ``float()`` of
+    each element would give."""
+    if isinstance(value, float):                 # also numpy.float64
+        return [float(value)]
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        return value.ravel().tolist()
+    return [float(v) for v in np.asarray(value, dtype=object).ravel()]
 
 
 # ------------------------------------------------------------ serialization

@@ -114,7 +114,17 @@ class Unit:
         self.inputs[name][index] = value
 
     def check_inputs(self) -> None:
-        """Raise :class:`NonFiniteInputError` naming the first non-finite input."""
+        """Raise :class:`NonFiniteInputError` naming the first non-finite input.
+
+        The common case costs one sum of plain floats: a NaN or an infinity makes the
+        sum non-finite (a finite sum proves every input finite); only then, or when
+        finite inputs overflow the sum, are the inputs searched one by one.
+        """
+        total = 0.0
+        for values in self.inputs.values():
+            total += sum(values.tolist())
+        if math.isfinite(total):
+            return
         for name, values in self.inputs.items():
             bad = ~np.isfinite(values)
             if bad.any():

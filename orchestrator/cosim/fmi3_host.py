@@ -17,7 +17,7 @@ from typing import Sequence
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from vrcosim.cosim.host import UnitCalls, UnitFailed, _fmi_function
+from vrcosim.cosim.host import UnitCalls, UnitFailed, _buffer, _fmi_function
 
 __all__ = ["FMU3Unit", "Float64Port"]
 
@@ -95,9 +95,11 @@ class FMU3Unit(UnitCalls):
         """Return a preallocated reader/writer of the Float64 variables ``names``."""
         return self.ref_port(self.refs(names))
 
-    def ref_port(self, refs: Sequence[int]) -> "Float64Port":
-        """Return a preallocated reader/writer of the Float64 variables with references ``refs``."""
-        return Float64Port(self, refs)
+    def ref_port(self, refs: Sequence[int], values=None) -> "Float64Port":
+        """Return a preallocated reader/writer of the Float64 variables with references
+        ``refs`` (``values``: the ctypes ``c_double`` array it reads into and writes from,
+        default its own)."""
+        return Float64Port(self, refs, values)
 
     def refs(self, names: Sequence[str]) -> list[int]:
         """Return the value references of ``names``."""
@@ -137,11 +139,11 @@ class Float64Port:
     loaded them, value-reference and value arrays allocated once, the status checked.
     """
 
-    def __init__(self, unit: FMU3Unit, refs: Sequence[int]):
+    def __init__(self, unit: FMU3Unit, refs: Sequence[int], values=None):
         self.unit = unit
         self.n = len(refs)
         self.refs = (c_uint32 * self.n)(*refs)
-        self.values = (c_double * self.n)()
+        self.values = _buffer(self.n, values)
         self._get = _fmi_function(unit.fmu, "fmi3GetFloat64")
         self._set = _fmi_function(unit.fmu, "fmi3SetFloat64")
 
@@ -162,4 +164,9 @@ class Float64Port:
             self.values[:] = list(values)
             values = self.values
         self._check(self._set(self.unit.fmu.component, self.refs, self.n, values, self.n),
+                    "fmi3SetFloat64")
+
+    def send(self) -> None:
+        """Write :attr:`values` as they are (a buffer another port has read into)."""
+        self._check(self._set(self.unit.fmu.component, self.refs, self.n, self.values, self.n),
                     "fmi3SetFloat64")

@@ -19,7 +19,7 @@ import os
 import shutil
 import tempfile
 import time
-from ctypes import byref, c_double, c_int, c_uint, c_void_p
+from ctypes import Array, byref, c_double, c_int, c_uint, c_void_p, sizeof
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -31,13 +31,14 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackLoggerTYPE, free)
 from fmpy.logging import addLoggerProxy
 
-from vrcosim.cosim.graph import Connection, exchange_order, unit_order
+from vrcosim.cosim.graph import (Connection, exchange_order, output_dependencies,
+                                 unit_order)
 from vrcosim.fmu_cache import pid_alive
 from vrcosim.cosim.failures import StepFailed
 from vrcosim.cosim.signals import STOP
 
-__all__ = ["FMUUnit", "UnitCalls", "RealPort", "CoSimulation", "UnitFailed", "STATUS_NAMES",
-           "unit_class"]
+__all__ = ["FMUUnit", "UnitCalls", "RealPort", "CoSimulation", "OrderedExchange", "UnitFailed",
+           "STATUS_NAMES", "unit_class"]
 
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -235,9 +236,11 @@ class FMUUnit(UnitCalls):
         """Return a preallocated reader/writer of the Real variables ``names``."""
         return self.ref_port(self.refs(names))
 
-    def ref_port(self, refs: Sequence[int]) -> "RealPort":
-        """Return a preallocated reader/writer of the Real variables with references ``refs``."""
-        return RealPort(self, refs)
+    def ref_port(self, refs: Sequence[int], values=None) -> "RealPort":
+        """Return a preallocated reader/writer of the Real variables with references ``refs``
+        (``values``: the ctypes ``c_double`` array it reads into and writes from, default
+        its own)."""
+        return RealPort(self, refs, values)
 
     def refs(self, names: Sequence[str]) -> list[int]:
         """Return the value references of ``names``."""
@@ -281,11 +284,11 @@ class RealPort:
     this removes fmpy's per-call array construction from the master's inner loop.
     """
 
-    def __init__(self, unit: FMUUnit, refs: Sequence[int]):
+    def __init__(self, unit: FMUUnit, refs: Sequence[int], values=None):
         self.unit = unit
         self.n = len(refs)
         self.refs = (c_uint * self.n)(*refs)
-        self.values = (c_double * self.n)()
+        self.values = _buffer(self.n, values)
         self._get = _fmi_function(unit.fmu, "fmi2GetReal")
         self._set = _fmi_function(unit.fmu, "fmi2SetReal")
 
@@ -306,6 +309,21 @@ class RealPort:
             values = self.values
         self._check(self._set(self.unit.fmu.component, self.refs, self.n, values), "fmi2SetReal")
 
+    def send(self) -> None:
+        """Write :attr:`values` as they are (a buffer another port has read into)."""
+        self._check(self._set(self.unit.fmu.component, self.refs, self.n, self.values),
+                    "fmi2SetReal")
+
+
+def _buffer(n: int, values=None):
+    """``values`` (a ctypes array of at least ``n`` doubles) or a new one of ``n``."""
+    if values is None:
+        return (c_double * n)()
+    if not isinstance(values, Array) or values._type_ is not c_double or len(values) < n:
+        raise TypeError(f"values must be a ctypes array of at least {n} c_double, "
+                        f"got {values!r}")
+    return values
+
 
 def unit_class(fmu_path) -> type:
     """:class:`FMUUnit` for an FMI 2.0 FMU, :class:`vrcosim.cosim.fmi3_host.FMU3Unit` for FMI 3.0."""
@@ -324,8 +342,6 @@ class _Transfer:
         self.dst_refs = dst.refs([c.dst_variable for c in pairs])
         self.source = src.port(self.src_names)
         self.target = dst.port([c.dst_variable for c in pairs])
-        self.row_source: list[int] = []
-        self.row_index = None
 
     def read(self) -> list[float]:
         return list(self.source.read())
@@ -336,12 +352,130 @@ class _Transfer:
     def run(self) -> None:
         self.target.write(self.source.read())
 
-    def run_into(self, row: np.ndarray) -> None:
-        """Transfer, and copy the values into the result row where they are recorded."""
-        values = self.source.read()
-        self.target.write(values)
-        if self.row_index is not None:
-            row[self.row_index] = np.frombuffer(values)[self.row_source]
+
+class OrderedExchange:
+    """The dependency-ordered exchange with the fewest FMI calls, and the row it records.
+
+    Built from the levels of :func:`vrcosim.cosim.graph.exchange_order`. Per level, each
+    source instance is read once (one ``GetReal`` of everything it sends in that level)
+    and each destination written once per source (one ``SetReal`` straight from the
+    buffer that was read: no copy). A recorded output that is not transferred is read in
+    the last read of its instance, if every connected input it depends on (the
+    modelDescription's ``dependencies``; undeclared: every input) has been set by then,
+    so its value is final; only the outputs that no read of the exchange can carry are
+    read after it (:meth:`read_rest`). For two units (vehicle, pavement) that is
+    3 reads, 3 writes and no extra read per step. (The last read, not the first one at
+    which the output is ready: an FMU that computes outputs in groups, like ours, would
+    otherwise compute a group such as the tire forces once more before its inputs are
+    final.)
+
+    Every buffer is a slice of one ctypes pool of doubles; :meth:`row` gathers the
+    recorded columns from it with one ``numpy.take``.
+
+    Parameters
+    ----------
+    units : dict of name -> FMUUnit
+    levels : list of list of Connection
+        From :func:`~vrcosim.cosim.graph.exchange_order`.
+    columns : list of str
+        Recorded columns ``instance.variable``.
+    """
+
+    def __init__(self, units: dict, levels: list, columns: Sequence[str]):
+        set_level: dict[tuple[str, str], int] = {}
+        for k, level in enumerate(levels):
+            for c in level:
+                set_level[(c.dst_instance, c.dst_variable)] = k
+        # reads: (level, source, [(destination, [connections])], [extra outputs])
+        reads: list = []
+        for k, level in enumerate(levels):
+            by_src: dict[str, dict[str, list]] = {}
+            for c in level:
+                by_src.setdefault(c.src_instance, {}).setdefault(c.dst_instance, []).append(c)
+            for src, by_dst in by_src.items():
+                reads.append((k, src, list(by_dst.items()), []))
+        deps = {name: output_dependencies(u.md) for name, u in units.items()}
+        inputs = {name: [v.name for v in u.md.modelVariables if v.causality == "input"]
+                  for name, u in units.items()}
+        sent = {(src, c.src_variable) for _, src, by_dst, _ in reads
+                for _, conns in by_dst for c in conns}
+        rest: dict[str, list[str]] = {}
+        for col in columns:
+            inst, var = col.split(".", 1)
+            if (inst, var) in sent:
+                continue
+            read = None
+            if var in deps[inst]:        # an output (anything else is read after the exchange)
+                needed = deps[inst][var]
+                if needed is None:
+                    needed = inputs[inst]
+                ready = max((set_level[(inst, i)] + 1 for i in needed
+                             if (inst, i) in set_level), default=0)
+                read = next((r for r in reversed(reads) if r[1] == inst and r[0] >= ready),
+                            None)
+            if read is None:
+                rest.setdefault(inst, [])
+                if var not in rest[inst]:
+                    rest[inst].append(var)
+            elif var not in read[3]:
+                read[3].append(var)
+        # lay the buffers out in one pool
+        layout = []                      # (unit, names, [(dst unit, dst names, offset)])
+        for _, src, by_dst, extras in reads:
+            names, sends = [], []
+            for dst, conns in by_dst:
+                sends.append((dst, [c.dst_variable for c in conns], len(names)))
+                names += [c.src_variable for c in conns]
+            layout.append((src, names + extras, sends))
+        for inst, names in rest.items():
+            layout.append((inst, names, []))
+        total = sum(len(names) for _, names, _ in layout)
+        self.pool = (c_double * max(total, 1))()
+        position: dict[tuple[str, str], int] = {}
+        self.steps: list = []            # (read port, [write ports]) of the exchange
+        self.rest: list = []             # read ports after the exchange
+        offset = 0
+        for src, names, sends in layout:
+            unit = units[src]
+            port = unit.ref_port(unit.refs(names), self._slice(offset, len(names)))
+            for j, name in enumerate(names):
+                position.setdefault((src, name), offset + j)
+            writes = [units[dst].ref_port(units[dst].refs(dst_names),
+                                          self._slice(offset + at, len(dst_names)))
+                      for dst, dst_names, at in sends]
+            if writes:
+                self.steps.append((port, writes))
+            else:
+                self.rest.append(port)
+            offset += len(names)
+        self._view = np.frombuffer(self.pool, dtype=np.float64)
+        self._take = np.array([position[tuple(col.split(".", 1))] for col in columns],
+                              dtype=np.intp)
+        self._row = np.empty(len(columns))
+
+    def _slice(self, offset: int, n: int):
+        return (c_double * n).from_buffer(self.pool, offset * sizeof(c_double))
+
+    def run(self) -> None:
+        """Transfer every connection in dependency order."""
+        for port, writes in self.steps:
+            port.read()
+            for write in writes:
+                write.send()
+
+    def read_rest(self) -> None:
+        """Read the recorded outputs that the exchange's reads do not carry."""
+        for port in self.rest:
+            port.read()
+
+    def row(self) -> np.ndarray:
+        """The recorded columns as of the last :meth:`run` and :meth:`read_rest`."""
+        return np.take(self._view, self._take, out=self._row)
+
+    def calls(self) -> dict[str, int]:
+        """FMI calls of one :meth:`run` plus :meth:`read_rest`: ``{"get": n, "set": m}``."""
+        return {"get": len(self.steps) + len(self.rest),
+                "set": sum(len(w) for _, w in self.steps)}
 
 
 def _batches(units: dict[str, FMUUnit], connections: Sequence[Connection]) -> list[_Transfer]:
@@ -367,14 +501,12 @@ class CoSimulation:
         self.units = units
         self.connections = list(connections)
         self.levels = exchange_order({n: u.md for n, u in units.items()}, self.connections)
-        self.ordered = [_batches(units, level) for level in self.levels]
         self.all_at_once = _batches(units, self.connections)
         #: (unit, transfers into it) in the order the Gauss-Seidel master steps them
         self.sequence = [(units[name], [t for t in self.all_at_once if t.dst is units[name]])
                          for name in unit_order(self.levels, list(units))]
         self.columns = list(columns)
-        self._record_plan = []
-        positions = {}
+        positions: dict[str, tuple[list, list]] = {}
         for j, col in enumerate(self.columns):
             inst, var = col.split(".", 1)
             positions.setdefault(inst, ([], []))
@@ -383,34 +515,18 @@ class CoSimulation:
         self._record_plan = [(units[inst], idx, units[inst].ref_port(refs))
                              for inst, (idx, refs) in positions.items()]
         self._row = np.empty(len(self.columns))
-        # after a dependency-ordered exchange every transferred value is final, so the row
-        # takes those from the transfers and reads only the outputs nobody is connected to
-        column = {name: j for j, name in enumerate(self.columns)}
-        covered = set()
-        for level in self.ordered:
-            for t in level:
-                names = [f"{t.src.name}.{v}" for v in t.src_names]
-                t.row_source = [i for i, n in enumerate(names) if n in column]
-                t.row_index = [column[names[i]] for i in t.row_source] or None
-                covered.update(column[names[i]] for i in t.row_source)
-        self._rest_plan = []
-        for unit, idx, port in self._record_plan:
-            keep = [(j, r) for j, r in zip(idx, port.refs) if j not in covered]
-            if keep:
-                self._rest_plan.append((unit, [j for j, _ in keep],
-                                        unit.ref_port([r for _, r in keep])))
+        #: the dependency-ordered exchange, which also reads the recorded outputs
+        self.ordered = OrderedExchange(units, self.levels, self.columns)
 
     def exchange_ordered(self) -> None:
         """Transfer every connection in dependency order (one level after the other)."""
-        for level in self.ordered:
-            for transfer in level:
-                transfer.run_into(self._row)
+        self.ordered.run()
 
     def row_after_ordered_exchange(self) -> np.ndarray:
-        """Like :meth:`row`, right after :meth:`exchange_ordered`: reads only the rest."""
-        for unit, idx, port in self._rest_plan:
-            self._row[idx] = np.frombuffer(port.read())
-        return self._row
+        """Like :meth:`row`, right after :meth:`exchange_ordered`: reads only what the
+        exchange's reads did not (nothing for the vehicle and the pavement)."""
+        self.ordered.read_rest()
+        return self.ordered.row()
 
     def exchange_lagged(self) -> None:
         """Read every connected output first, then set every input (no ordering)."""
