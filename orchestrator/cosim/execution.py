@@ -9,6 +9,7 @@ an output is not finite, or a signal asks it to (:mod:`vrcosim.cosim.signals`).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Protocol, Sequence
@@ -74,6 +75,9 @@ def step_count(stop_time: float, step: float, start_time: float = 0.0) -> int:
 
 def first_nonfinite(columns: Sequence[str], row: np.ndarray) -> Optional[tuple[str, float]]:
     """Return ``(column, value)`` of the first non-finite value of ``row``, or None."""
+    row = np.asarray(row, dtype=float)
+    if math.isfinite(sum(row.tolist())):      # a NaN or an infinity makes the sum non-finite
+        return None
     finite = np.isfinite(row)
     if finite.all():
         return None

@@ -18,3 +18,7 @@ class GaussSeidel(FMUMaster):
             unit.do_step(t, h)
         # outputs at the new point come from the newest inputs: refresh before recording
         self.cosim.exchange_ordered()
+
+    def row(self):
+        # initialize and every step end with the ordered exchange: its reads hold the row
+        return self.cosim.row_after_ordered_exchange()

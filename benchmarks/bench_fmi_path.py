@@ -1,0 +1,305 @@
+"""The FMI path of the jacobi master, layer by layer (issue 15, item 2).
+
+Default scenario, h = dt = 1 ms, measured in one process, blocks interleaved, minimum of
+``--repeat`` blocks of ``--steps`` steps (``OPENBLAS_NUM_THREADS=1`` recommended):
+
+* ``floor``      -- the same exchange over do-nothing pythonfmu FMUs that declare exactly
+                    our FMUs' variables and dependencies (built here from our
+                    modelDescriptions): fmpy -> pythonfmu -> pythonfmu's own get/set;
+* ``raw floor``  -- the floor's FMI calls alone, pre-bound, without the master's Python;
+* ``units``      -- the in-process units (model + unit layer, no FMI);
+* ``fmus``       -- the exchange through our FMUs, numpy and ``VRCOSIM_KERNEL=c``.
+
+Each FMU case runs two exchanges: ``lean`` (:class:`vrcosim.cosim.host.OrderedExchange`:
+3 get, 3 set, 2 doStep) and ``legacy`` (the exchange before it: one get and one set per
+transfer and per level, then a get of each unit's recorded outputs that no transfer
+carried, 5 get / 3 set / 2 doStep, each value copied into the row by ``numpy``).
+``--baseline DIR`` adds the FMUs in DIR (e.g. built before a change of the adapter) as
+a third set; the end-to-end rows run ``vrcosim``'s run loop (``run_master``).
+
+    python benchmarks/bench_fmi_path.py [--steps 1000] [--repeat 5] [--baseline DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from ctypes import c_double
+from pathlib import Path
+
+import numpy as np
+
+from vrcosim.apps.run import run_master
+from vrcosim.cosim.host import CoSimulation, FMUUnit, _fmi_function
+from vrcosim.cosim.inprocess import exchange
+from vrcosim.fmu_cache import fmu_paths
+from vrcosim.fmus.pavement.unit import PavementUnit
+from vrcosim.fmus.vehicle.unit import VehicleUnit
+from vrcosim.scenario import load_scenario
+
+# ------------------------------------------------------------ do-nothing FMUs
+_NOTHING = '''\
+"""Declares the variables of {cls} and does nothing (benchmark FMU)."""
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, \\
+    Integer, Real, String
+
+VARIABLES = {variables}
+KINDS = {{"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}}
+
+
+class {cls}(Fmi2Slave):
+    author = "benchmark"
+    description = "do nothing"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values = {{}}
+        for name, kind, causality, variability, initial, start in VARIABLES:
+            self.values[name] = start
+            options = dict(causality=getattr(Fmi2Causality, causality),
+                           variability=getattr(Fmi2Variability, variability),
+                           getter=lambda name=name: self.values[name])
+            if initial:
+                options["initial"] = getattr(Fmi2Initial, initial)
+            if causality in ("input", "parameter"):
+                options["setter"] = lambda value, name=name: self.values.__setitem__(name, value)
+            self.register_variable(KINDS[kind](name, **options))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def _start(v):
+    if v.type == "Real":
+        return float(v.start) if v.start is not None else 0.0
+    if v.type == "Integer":
+        return int(v.start) if v.start is not None else 0
+    if v.type == "Boolean":
+        return v.start in (True, "true", "1") if v.start is not None else False
+    return str(v.start or "")
+
+
+def build_do_nothing(fmu: Path, out_dir: Path) -> Path:
+    """Build a pythonfmu FMU with the variables and ModelStructure of ``fmu``."""
+    from fmpy import read_model_description
+    from pythonfmu.builder import FmuBuilder
+
+    md = read_model_description(str(fmu))
+    cls = f"Nothing{md.coSimulation.modelIdentifier}"
+    variables = [(v.name, v.type, v.causality, v.variability,
+                  v.initial if v.causality not in ("input",) and v.initial in ("exact", "calculated")
+                  else None, _start(v))
+                 for v in md.modelVariables]
+    # pythonfmu wants an input to have a start value and calculated outputs none
+    script = _NOTHING.format(cls=cls, variables=repr(variables))
+    stage = Path(tempfile.mkdtemp(prefix="bench_fmu_"))
+    module = f"{cls.lower()}_{uuid.uuid4().hex}"
+    saved = list(sys.path)
+    try:
+        source = stage / f"{module}.py"
+        source.write_text(script)
+        built = Path(FmuBuilder.build_FMU(source, dest=out_dir / f"{cls}.fmu",
+                                          needsExecutionTool=False))
+    finally:
+        sys.path[:] = saved
+        sys.modules.pop(module, None)
+        shutil.rmtree(stage, ignore_errors=True)
+    # the same ModelStructure (dependencies) as ours: same variables in the same order
+    with zipfile.ZipFile(fmu) as z:
+        ours = ET.fromstring(z.read("modelDescription.xml"))
+    with zipfile.ZipFile(built) as z:
+        items = {i.filename: z.read(i.filename) for i in z.infolist()}
+    root = ET.fromstring(items["modelDescription.xml"])
+    names = [sv.get("name") for sv in root.find("ModelVariables")]
+    assert names == [sv.get("name") for sv in ours.find("ModelVariables")], "variable order"
+    root.remove(root.find("ModelStructure"))
+    root.append(ours.find("ModelStructure"))
+    items["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in items.items():
+            z.writestr(name, data)
+    return built
+
+
+# ------------------------------------------------------------ the two exchanges
+class LegacyExchange:
+    """The ordered exchange as it was before OrderedExchange (for the A/B)."""
+
+    def __init__(self, cosim: CoSimulation):
+        units, column = cosim.units, {n: j for j, n in enumerate(cosim.columns)}
+        self.row = np.empty(len(cosim.columns))
+        self.transfers = []
+        covered = set()
+        for level in cosim.levels:
+            groups: dict = {}
+            for c in level:
+                groups.setdefault((c.src_instance, c.dst_instance), []).append(c)
+            for (s, d), pairs in groups.items():
+                src = units[s].port([c.src_variable for c in pairs])
+                dst = units[d].port([c.dst_variable for c in pairs])
+                names = [f"{s}.{c.src_variable}" for c in pairs]
+                pick = [i for i, n in enumerate(names) if n in column]
+                index = [column[names[i]] for i in pick] or None
+                covered.update(column[names[i]] for i in pick)
+                self.transfers.append((src, dst, pick, index))
+        self.rest = []
+        for inst, unit in units.items():
+            cols = [j for j, n in enumerate(cosim.columns)
+                    if n.split(".", 1)[0] == inst and j not in covered]
+            if cols:
+                refs = [unit.vr[cosim.columns[j].split(".", 1)[1]] for j in cols]
+                self.rest.append((cols, unit.ref_port(refs)))
+
+    def run(self) -> None:
+        for src, dst, pick, index in self.transfers:
+            values = src.read()
+            dst.write(values)
+            if index is not None:
+                self.row[index] = np.frombuffer(values)[pick]
+
+    def record(self) -> np.ndarray:
+        for cols, port in self.rest:
+            self.row[cols] = np.frombuffer(port.read())
+        return self.row
+
+
+def open_units(paths: dict, scenario, kernel: str | None = None) -> CoSimulation:
+    """Instantiate the default system's two units on the FMUs ``paths``."""
+    if kernel is None:
+        os.environ.pop("VRCOSIM_KERNEL", None)
+    else:
+        os.environ["VRCOSIM_KERNEL"] = kernel
+    bound = scenario.system().bind(paths)
+    units = {c.name: FMUUnit(c.name, bound.paths[c.name], dict(c.parameters), 0.0)
+             for c in bound.system.components}
+    return CoSimulation(units, bound.connections, bound.columns())
+
+
+def steps_of(cosim: CoSimulation, how: str, steps: int, h: float) -> float:
+    """Wall time of ``steps`` communication steps (doStep of every unit, exchange, row)."""
+    try:
+        return _steps_of(cosim, how, steps, h)
+    finally:
+        cosim.close()
+
+
+def _steps_of(cosim: CoSimulation, how: str, steps: int, h: float) -> float:
+    units = list(cosim.units.values())
+    if how == "lean":
+        ex = cosim.ordered
+        run, record = ex.run, lambda: (ex.read_rest(), ex.row())
+    else:
+        ex = LegacyExchange(cosim)
+        run, record = ex.run, ex.record
+    run()
+    t = 0.0
+    start = time.perf_counter()
+    for _ in range(steps):
+        record()
+        for unit in units:
+            unit.do_step(t, h)
+        run()
+        t += h
+    return time.perf_counter() - start
+
+
+def raw_calls(cosim: CoSimulation, steps: int, h: float) -> float:
+    """The lean exchange's FMI calls alone, arguments bound once (no master Python)."""
+    try:
+        return _raw_calls(cosim, steps, h)
+    finally:
+        cosim.close()
+
+
+def _raw_calls(cosim: CoSimulation, steps: int, h: float) -> float:
+    calls = []
+    for port, writes in cosim.ordered.steps:
+        calls.append((port._get, (port.unit.fmu.component, port.refs, port.n, port.values)))
+        for w in writes:
+            calls.append((w._set, (w.unit.fmu.component, w.refs, w.n, w.values)))
+    for port in cosim.ordered.rest:
+        calls.append((port._get, (port.unit.fmu.component, port.refs, port.n, port.values)))
+    step = [(_fmi_function(u.fmu, "fmi2DoStep"), u.fmu.component) for u in cosim.units.values()]
+    hh = c_double(h)
+    start = time.perf_counter()
+    for n in range(steps):
+        tt = c_double(n * h)
+        for fn, comp in step:
+            fn(comp, tt, hh, 1)
+        for fn, args in calls:
+            fn(*args)
+    return time.perf_counter() - start
+
+
+def units_in_process(scenario, steps: int, h: float) -> float:
+    vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
+    exchange(vehicle, pavement)
+    start = time.perf_counter()
+    for _ in range(steps):
+        vehicle.do_step(h)
+        pavement.do_step(h)
+        exchange(vehicle, pavement)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--baseline", type=Path, default=None,
+                        help="folder with Vehicle.fmu and Pavement.fmu to compare with")
+    parser.add_argument("--no-end-to-end", action="store_true")
+    args = parser.parse_args()
+    seconds = args.steps * 1e-3
+    sc = load_scenario(None, [f"simulation.stop_time={seconds}"])
+    h = sc.simulation.communication_step
+    ours = fmu_paths()
+    tmp = Path(tempfile.mkdtemp(prefix="bench_fmi_path_"))
+    nothing = {"Vehicle": build_do_nothing(ours["Vehicle"], tmp),
+               "Pavement": build_do_nothing(ours["Pavement"], tmp)}
+    sets = {"ours": ours}
+    if args.baseline is not None:
+        sets["baseline"] = {k: args.baseline / f"{k}.fmu" for k in ("Vehicle", "Pavement")}
+    cases = {"floor": lambda how: steps_of(open_units(nothing, sc), how, args.steps, h),
+             "raw floor": lambda how: raw_calls(open_units(nothing, sc), args.steps, h),
+             "units (no FMI)": lambda how: units_in_process(sc, args.steps, h)}
+    for label, paths in sets.items():
+        for kernel in (None, "c"):
+            name = f"{label} {'numpy' if kernel is None else 'kernel c'}"
+            cases[name] = (lambda how, paths=paths, kernel=kernel:
+                           steps_of(open_units(paths, sc, kernel), how, args.steps, h))
+    ways = {"floor": ("lean", "legacy"), "raw floor": ("lean",), "units (no FMI)": ("-",)}
+    if not args.no_end_to_end:
+        for label, paths in sets.items():
+            cases[f"run_master {label}"] = (lambda how, paths=paths: _end_to_end(sc, paths))
+            ways[f"run_master {label}"] = ("-",)
+    best: dict = {}
+    for _ in range(args.repeat):
+        for name, fn in cases.items():
+            for how in ways.get(name, ("lean", "legacy")):
+                best[(name, how)] = min(best.get((name, how), np.inf), fn(how))
+    os.environ.pop("VRCOSIM_KERNEL", None)
+    print(f"{args.steps} steps, min of {args.repeat} interleaved blocks "
+          f"(OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
+    print(f"{'case':28s} {'exchange':>8s} {'us/step':>9s}")
+    for (name, how), wall in best.items():
+        print(f"{name:28s} {how:>8s} {wall / args.steps * 1e6:9.1f}")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _end_to_end(sc, paths) -> float:
+    os.environ.pop("VRCOSIM_KERNEL", None)
+    start = time.perf_counter()
+    run_master("jacobi", sc, paths)
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":
+    main()

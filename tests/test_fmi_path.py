@@ -1,0 +1,181 @@
+"""The lean FMI path (issue 15, item 2): the fewest FMI calls per step, the same numbers.
+
+* The jacobi master makes 3 fmi2GetReal, 3 fmi2SetReal and 2 fmi2DoStep calls per
+  communication step for the vehicle and the pavement (counted by wrapping the FMU's FMI
+  functions), and the row it records without further reads equals a read of every
+  recorded output after the exchange, bit for bit.
+* The adapter's cached get/set plans: any list of value references (permuted, mixed
+  output groups, repeated) reads what one-variable reads give.
+* The unit's input check on plain floats names the same first non-finite input as an
+  element-by-element search, and lets finite inputs whose sum overflows pass.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy import extract
+
+from vrcosim.cosim.host import FMUUnit
+from vrcosim.cosim.masters.gauss_seidel import GaussSeidel
+from vrcosim.cosim.masters.jacobi import Jacobi
+from vrcosim.fmus.unit import NonFiniteInputError
+from vrcosim.fmus.vehicle.model import VehicleParams
+from vrcosim.fmus.vehicle.unit import VehicleUnit
+from vrcosim.scenario import load_scenario
+
+COUNTED = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+
+
+def _counting_units(calls: Counter):
+    """A ``make_unit`` whose units count their FMI calls into ``calls`` (by function)."""
+    def make(name, path, parameters, start_time):
+        unit = FMUUnit(name, path, parameters, start_time)
+        for fname in COUNTED:
+            raw = unit.fmu._functions[fname]
+
+            def counted(*args, raw=raw, fname=fname):
+                calls[fname] += 1
+                return raw(*args)
+            unit.fmu._functions[fname] = counted
+        return unit
+    return make
+
+
+def _started(cls, fmu_paths, calls):
+    sc = load_scenario(None, ["simulation.stop_time=0.05"])
+    master = cls(make_unit=_counting_units(calls))
+    master.setup(sc.system().bind(fmu_paths), 0.0, 1e-3)
+    master.initialize()
+    return master
+
+
+@pytest.mark.parametrize("cls", [Jacobi, GaussSeidel])
+def test_a_step_makes_three_gets_three_sets_two_do_steps(fmu_paths, cls):
+    calls = Counter()
+    master = _started(cls, fmu_paths, calls)
+    try:
+        h, steps = 1e-3, 20
+        for n in range(steps):
+            before = Counter(calls)
+            lean = master.row().copy()
+            assert calls == before, "the row must cost no FMI call"
+            full = master.cosim.row().copy()     # every recorded output read anew
+            assert np.array_equal(lean, full), n
+            before = Counter(calls)
+            master.do_step(n * h, h)
+            made = {f: calls[f] - before[f] for f in COUNTED}
+            if cls is Jacobi:
+                assert made == {"fmi2GetReal": 3, "fmi2SetReal": 3, "fmi2DoStep": 2}, n
+            else:   # Gauss-Seidel: one transfer into each unit before it steps, then 3 + 3
+                assert made == {"fmi2GetReal": 5, "fmi2SetReal": 5, "fmi2DoStep": 2}, n
+        assert master.cosim.ordered.calls() == {"get": 3, "set": 3}
+    finally:
+        master.terminate()
+
+
+def test_the_recorded_outputs_ride_on_the_exchange_reads(fmu_paths):
+    calls = Counter()
+    master = _started(Jacobi, fmu_paths, calls)
+    try:
+        ordered = master.cosim.ordered
+        assert ordered.rest == []
+        read = {p.unit.name: [] for p, _ in ordered.steps}
+        names = {}
+        for unit in master.units.values():
+            names[unit.name] = {vr: n for n, vr in unit.vr.items()}
+        for port, _ in ordered.steps:
+            read[port.unit.name].append([names[port.unit.name][r] for r in port.refs])
+        # vehicle: positions first; the tire forces with every state output and a_b last
+        first, last = read["vehicle"]
+        assert first == [f"{p}[{i}]" for p in ("x", "y", "vx") for i in range(1, 5)]
+        assert last[:4] == [f"F[{i}]" for i in range(1, 5)] and "a_b" in last and "z_b" in last
+        # pavement: deflections with the probe and the strains (they need x, y only)
+        (only,) = read["pavement"]
+        assert only[:8] == [f"{p}[{i}]" for p in ("w", "wdot") for i in range(1, 5)]
+        assert {"w_probe", "wdot_probe", "eps1[1]", "eps2[4]"} <= set(only)
+        recorded = {c for c in master.columns()}
+        carried = {f"{u}.{n}" for u, reads in read.items() for r in reads for n in r}
+        assert recorded <= carried
+    finally:
+        master.terminate()
+
+
+@pytest.fixture(scope="module")
+def vehicle_fmu(fmu_paths, tmp_path_factory):
+    path = fmu_paths["Vehicle"]
+    md = read_model_description(str(path))
+    folder = extract(str(path), unzipdir=str(tmp_path_factory.mktemp("vehicle")))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="vehicle")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    yield fmu, {v.name: v.valueReference for v in md.modelVariables}
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_any_list_of_references_reads_what_single_reads_give(vehicle_fmu):
+    fmu, vr = vehicle_fmu
+    fmu.setReal([vr[f"w[{i}]"] for i in range(1, 5)], [1e-4, -2e-4, 3e-4, 0.0])
+    fmu.doStep(0.0, 1e-3)
+    fmu.setReal([vr["wdot[3]"], vr["w[2]"]], [0.01, -1e-4])
+    lists = [["a_b", "x[2]", "z_t[3]", "F[1]", "x[1]", "F[1]", "r[4]", "theta"],
+             ["F[4]", "F[3]", "F[2]", "F[1]"],
+             [f"F[{i}]" for i in range(1, 5)] + ["z_b", "phi"],
+             ["vx[1]"]]
+    for names in lists:
+        single = [fmu.getReal([vr[n]])[0] for n in names]
+        together = fmu.getReal([vr[n] for n in names])
+        assert together == single, names
+        assert together == fmu.getReal([vr[n] for n in names])   # the cached plan
+    # an input change is seen by the next read of the same list
+    before = fmu.getReal([vr["F[2]"], vr["a_b"]])
+    fmu.setReal([vr["w[2]"]], [-3e-4])
+    after = fmu.getReal([vr["F[2]"], vr["a_b"]])
+    assert after[0] != before[0] and after == [fmu.getReal([vr["F[2]"]])[0],
+                                               fmu.getReal([vr["a_b"]])[0]]
+    # inputs and parameters go the exporter's way
+    assert fmu.getReal([vr["w[2]"], vr["m_b"]]) == [-3e-4, VehicleParams().m_b]
+
+
+def _first_bad(inputs):
+    for name, values in inputs.items():
+        for i, v in enumerate(values):
+            if not math.isfinite(v):
+                return f"{name}[{i + 1}]", v
+    return None
+
+
+@pytest.mark.parametrize("bad", [
+    {"w": {2: math.nan}},
+    {"wdot": {4: math.inf}},
+    {"w": {1: math.inf}, "wdot": {1: -math.inf}},     # sum inf - inf is NaN
+    {"w": {1: 1e308, 2: math.inf}},
+    {"wdot": {1: -math.inf}, "w": {4: math.nan}},
+])
+def test_the_input_check_names_the_first_non_finite_input(bad):
+    unit = VehicleUnit(VehicleParams())
+    for name, where in bad.items():
+        for i, v in where.items():
+            unit.inputs[name][i - 1] = v
+    expected = _first_bad(unit.inputs)
+    with pytest.raises(NonFiniteInputError) as err:
+        unit.check_inputs()
+    assert err.value.name == expected[0]
+    assert err.value.value == expected[1] or math.isnan(expected[1])
+
+
+def test_finite_inputs_whose_sum_overflows_pass_the_check():
+    unit = VehicleUnit(VehicleParams())
+    unit.inputs["w"][:] = 1e308
+    unit.inputs["wdot"][:] = -1e308
+    unit.inputs["wdot"][0] = 1e308
+    assert not math.isfinite(sum(unit.inputs["w"].tolist()))
+    unit.check_inputs()        # no error
