@@ -238,6 +238,77 @@ def _raw_calls(cosim: CoSimulation, steps: int, h: float) -> float:
     return time.perf_counter() - start
 
 
+def slaves_in_process(cosim: CoSimulation, steps: int, h: float) -> float:
+    """The lean exchange's calls on our slave classes in this process (adapter + model,
+    no FMI): ``get_real``/``set_real``/``do_step`` as pythonfmu's native wrapper calls
+    them, with the references and value slices of ``cosim``'s plan."""
+    from vrcosim.fmus.pavement.fmu import Pavement
+    from vrcosim.fmus.vehicle.fmu import Vehicle
+
+    try:
+        slaves = {}
+        for name, unit in cosim.units.items():
+            cls = Vehicle if unit.md.coSimulation.modelIdentifier == "Vehicle" else Pavement
+            slave = slaves[name] = cls(instance_name=name)
+            slave.setup_experiment(0.0, None, None)
+            slave.enter_initialization_mode()
+            slave.exit_initialization_mode()
+        plan = []
+        for port, writes in cosim.ordered.steps:
+            base = _address(port.values)
+            sends = [(slaves[w.unit.name].set_real, list(w.refs),
+                      (_address(w.values) - base) // 8, w.n) for w in writes]
+            plan.append((slaves[port.unit.name].get_real, list(port.refs), sends))
+        stepping = [s.do_step for s in slaves.values()]
+
+        def run():
+            for get, refs, sends in plan:
+                values = get(list(refs))
+                for set_, set_refs, at, n in sends:
+                    set_(list(set_refs), values[at:at + n])
+        run()
+        t = 0.0
+        start = time.perf_counter()
+        for _ in range(steps):
+            for do_step in stepping:
+                do_step(t, h)
+            run()
+            t += h
+        return time.perf_counter() - start
+    finally:
+        cosim.close()
+
+
+def _address(array) -> int:
+    from ctypes import addressof
+    return addressof(array)
+
+
+def model_in_process(scenario, steps: int, h: float) -> float:
+    """The units computing every output group the lean exchange reads, as the FMUs do
+    (a new output snapshot after each input change), with no adapter and no FMI."""
+    vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
+
+    def run():
+        out_v = vehicle.outputs()
+        for name in ("x", "y", "vx"):
+            pavement.inputs[name][:] = out_v[name]
+        out_p = pavement.outputs()
+        vehicle.inputs["w"][:] = out_p["w"]
+        vehicle.inputs["wdot"][:] = out_p["wdot"]
+        out_p["w_probe"], out_p["eps1"]
+        out_v = vehicle.outputs()
+        pavement.inputs["F"][:] = out_v["F"]
+        out_v["z_b"], out_v["r"]
+    run()
+    start = time.perf_counter()
+    for _ in range(steps):
+        vehicle.do_step(h)
+        pavement.do_step(h)
+        run()
+    return time.perf_counter() - start
+
+
 def units_in_process(scenario, steps: int, h: float) -> float:
     vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
     exchange(vehicle, pavement)
@@ -256,6 +327,9 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, default=None,
                         help="folder with Vehicle.fmu and Pavement.fmu to compare with")
     parser.add_argument("--no-end-to-end", action="store_true")
+    parser.add_argument("--only", default=None, metavar="CASE[:EXCHANGE]",
+                        help="run one case once (e.g. under callgrind: run two step counts "
+                             "and take the difference of the instruction counts)")
     args = parser.parse_args()
     seconds = args.steps * 1e-3
     sc = load_scenario(None, [f"simulation.stop_time={seconds}"])
@@ -269,17 +343,27 @@ def main() -> None:
         sets["baseline"] = {k: args.baseline / f"{k}.fmu" for k in ("Vehicle", "Pavement")}
     cases = {"floor": lambda how: steps_of(open_units(nothing, sc), how, args.steps, h),
              "raw floor": lambda how: raw_calls(open_units(nothing, sc), args.steps, h),
-             "units (no FMI)": lambda how: units_in_process(sc, args.steps, h)}
+             "units (no FMI)": lambda how: units_in_process(sc, args.steps, h),
+             "model, FMU's groups": lambda how: model_in_process(sc, args.steps, h),
+             "slaves (no FMI)": lambda how: slaves_in_process(open_units(ours, sc),
+                                                              args.steps, h)}
     for label, paths in sets.items():
         for kernel in (None, "c"):
             name = f"{label} {'numpy' if kernel is None else 'kernel c'}"
             cases[name] = (lambda how, paths=paths, kernel=kernel:
                            steps_of(open_units(paths, sc, kernel), how, args.steps, h))
-    ways = {"floor": ("lean", "legacy"), "raw floor": ("lean",), "units (no FMI)": ("-",)}
+    ways = {"floor": ("lean", "legacy"), "raw floor": ("lean",), "units (no FMI)": ("-",),
+            "model, FMU's groups": ("-",), "slaves (no FMI)": ("lean",)}
     if not args.no_end_to_end:
         for label, paths in sets.items():
             cases[f"run_master {label}"] = (lambda how, paths=paths: _end_to_end(sc, paths))
             ways[f"run_master {label}"] = ("-",)
+    if args.only is not None:
+        name, _, how = args.only.partition(":")
+        wall = cases[name](how or ways.get(name, ("lean",))[0])
+        print(f"{name} {how or '-'} {wall / args.steps * 1e6:.1f} us/step")
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
     best: dict = {}
     for _ in range(args.repeat):
         for name, fn in cases.items():

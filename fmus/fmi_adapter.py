@@ -11,8 +11,12 @@ registers every variable of an interface table
   problem, naming the variable and the value);
 * inputs are written straight into ``unit.inputs``; outputs are computed by
   ``unit.outputs()`` from the state and the *latest* inputs when they are read (cached
-  until an input, the state or a parameter changes), so direct feedthrough is right
-  when a master sets inputs and reads outputs at the same communication point;
+  until the state or a parameter changes, or an input that the output is declared to
+  depend on: after ``SetReal`` of the deflections the vehicle's positions are not
+  computed again), so direct feedthrough is right when a master sets inputs and reads
+  outputs at the same communication point; ``GetReal``/``SetReal`` of a list of value
+  references follow a plan made once per list, and each output becomes plain floats
+  once per computation;
 * ``doStep`` calls ``unit.do_step`` (whole internal steps, inputs held); a tire off the
   plate gives fmi2Discard, every other failure is logged with status error and aborts
   the call with fmi2Error (see :class:`FmiError`);

@@ -9,8 +9,12 @@ FMI calls onto a :class:`fmus.unit.Unit`:
   problem, naming the variable and the value);
 * inputs are written straight into ``unit.inputs``; outputs are computed by
   ``unit.outputs()`` from the state and the *latest* inputs when they are read (cached
-  until an input, the state or a parameter changes), so direct feedthrough is right
-  when a master sets inputs and reads outputs at the same communication point;
+  until the state or a parameter changes, or an input that the output is declared to
+  depend on: after ``SetReal`` of the deflections the vehicle's positions are not
+  computed again), so direct feedthrough is right when a master sets inputs and reads
+  outputs at the same communication point; ``GetReal``/``SetReal`` of a list of value
+  references follow a plan made once per list, and each output becomes plain floats
+  once per computation;
 * ``doStep`` calls ``unit.do_step`` (whole internal steps, inputs held); a tire off the
   plate gives Discard, every other failure is logged with status error and aborts
   the call with :class:`FmiError`;
@@ -37,7 +41,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .unit import NonFiniteInputError, OffPlateError, StepSizeError
+from .unit import LazyOutputs, NonFiniteInputError, OffPlateError, StepSizeError
 
 __all__ = ["Backend", "FmiError", "UnitAdapter", "state_to_bytes", "state_from_bytes",
            "STATE_FORMAT", "ERROR_CATEGORY", "INVALID_STATE", "state_from_bytes_or_marker"]
@@ -181,6 +185,8 @@ class UnitAdapter:
         #: (``None``: not all of them are Real outputs / inputs, the exporter's own path)
         self._get_plans: dict[tuple, Any] = {}
         self._set_plans: dict[tuple, Any] = {}
+        #: (input name, index) -> names of the outputs declared to depend on it
+        self._dependents: dict[tuple[str, int | None], set[str]] = {}
         for var in table:
             self._register(var)
         self._slow_get_real = getattr(slave, backend.get_real)
@@ -273,6 +279,8 @@ class UnitAdapter:
             self._real_outputs[sv.value_reference] = (base, index)
             self._output_sizes[base] = max(self._output_sizes.get(base, 1),
                                            1 if index is None else index + 1)
+            for name in var.depends_on:
+                self._dependents.setdefault(_split(name), set()).add(base)
         elif var.kind == "Real" and var.causality == "input":
             self._real_inputs[sv.value_reference] = (base, index)
 
@@ -342,21 +350,39 @@ class UnitAdapter:
             plan = self._set_plans[key] = self._plan_set(key)
         if plan is None:
             return self._slow_set_real(vrs, values)
+        keys, affected = plan
         if not self.initialized:
-            for k, value in zip(plan[1], values):
+            for k, value in zip(keys, values):
                 self.pending[k] = value
         inputs = self.unit.inputs
-        for (base, index), value in zip(plan[1], values):
+        for (base, index), value in zip(keys, values):
             inputs[base][index] = value
-        self._out = None
+        out = self._out
+        if out is None:
+            return
+        if self.initialized and isinstance(out, LazyOutputs):
+            # only the outputs declared to depend on these inputs change (the declarations
+            # of the modelDescription, which the masters' exchange order relies on too)
+            if affected:
+                out.forget(affected)
+                flat = self._flat
+                for name in affected:
+                    flat.pop(name, None)
+        else:
+            self._out = None
 
     def _plan_set(self, key: tuple):
-        """``(key, [(input name, index)])`` of :meth:`set_real`, or ``None`` if one of the
-        references is not a Real input."""
+        """``([(input name, index)], affected)`` of :meth:`set_real`, where ``affected``
+        names the outputs declared (in the interface table, as in the modelDescription) to
+        depend on one of the inputs; ``None`` if a reference is not a Real input."""
         table = self._real_inputs
         if not key or any(vr not in table for vr in key):
             return None
-        return key, [table[vr] for vr in key]
+        keys = [table[vr] for vr in key]
+        affected: set[str] = set()
+        for k in keys:
+            affected |= self._dependents.get(k, set())
+        return keys, tuple(sorted(affected))
 
     def _param_getter(self, field: str, index: int | None) -> Callable[[], Any]:
         if index is None:

@@ -49,6 +49,17 @@ class LazyOutputs(Mapping):
                 self._done.add(group)
         return self._values[name]
 
+    def forget(self, names) -> None:
+        """Drop the outputs ``names`` and every output computed in a group with them: the
+        next read of one of them computes its group anew. The adapter calls this for the
+        outputs that depend on an input it has just set (the others stay valid)."""
+        groups = {self._groups[name] for name in names if name in self._groups}
+        if groups & self._done:
+            self._done -= groups
+            for name, group in self._groups.items():
+                if group in groups:
+                    self._values.pop(name, None)
+
     def __iter__(self):
         return iter(self._groups)
 

@@ -179,3 +179,45 @@ def test_finite_inputs_whose_sum_overflows_pass_the_check():
     unit.inputs["wdot"][0] = 1e308
     assert not math.isfinite(sum(unit.inputs["w"].tolist()))
     unit.check_inputs()        # no error
+
+
+def test_reads_between_sets_equal_a_fresh_unit_with_the_same_inputs(vehicle_fmu):
+    """The adapter keeps the outputs that do not depend on a set input (declared
+    dependencies): every output read after any sequence of reads and sets equals the
+    in-process unit computing it from scratch with the same state and inputs."""
+    fmu, vr = vehicle_fmu
+    reference = VehicleUnit(VehicleParams())
+    # the FMU of the fixture may have stepped: put its state into the reference unit
+    state = fmu.getFMUstate()
+    try:
+        outputs = [n for n in vr if n.split("[")[0] in VehicleUnit.OUTPUT_GROUPS]
+        rng = np.random.default_rng(7)
+        for k in range(6):
+            fmu.getReal([vr[n] for n in outputs])          # everything computed and cached
+            name = ("w", "wdot")[k % 2]
+            values = (rng.standard_normal(4) * 1e-4).tolist()
+            fmu.setReal([vr[f"{name}[{i}]"] for i in range(1, 5)], values)
+            got = dict(zip(outputs, fmu.getReal([vr[n] for n in outputs])))
+            inputs = {p: fmu.getReal([vr[f"{p}[{i}]"] for i in range(1, 5)]) for p in ("w", "wdot")}
+            fresh = VehicleUnit(VehicleParams())
+            fresh.set_state(_unit_state(fmu))
+            for p, v in inputs.items():
+                fresh.inputs[p][:] = v
+            out = fresh.outputs()
+            for n in outputs:
+                base, _, index = n.partition("[")
+                value = out[base] if not index else out[base][int(index[:-1]) - 1]
+                assert got[n] == float(value), (k, n)
+    finally:
+        fmu.setFMUstate(state)
+        fmu.freeFMUstate(state)
+
+
+def _unit_state(fmu):
+    """The vehicle unit's state inside the FMU, through the FMU's serialized state."""
+    from vrcosim.fmus.fmi_adapter_core import state_from_bytes
+    state = fmu.getFMUstate()
+    try:
+        return state_from_bytes(bytes(fmu.serializeFMUstate(state)))["unit"]
+    finally:
+        fmu.freeFMUstate(state)

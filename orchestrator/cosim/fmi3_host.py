@@ -139,6 +139,9 @@ class Float64Port:
     loaded them, value-reference and value arrays allocated once, the status checked.
     """
 
+    #: the FMI functions, as named in a failure
+    GET, SET = "fmi3GetFloat64", "fmi3SetFloat64"
+
     def __init__(self, unit: FMU3Unit, refs: Sequence[int], values=None):
         self.unit = unit
         self.n = len(refs)
@@ -170,3 +173,9 @@ class Float64Port:
         """Write :attr:`values` as they are (a buffer another port has read into)."""
         self._check(self._set(self.unit.fmu.component, self.refs, self.n, self.values, self.n),
                     "fmi3SetFloat64")
+
+    def calls(self) -> tuple:
+        """``(get, get arguments, set, set arguments)`` (see
+        :meth:`vrcosim.cosim.host.RealPort.calls`)."""
+        args = (self.unit.fmu.component, self.refs, self.n, self.values, self.n)
+        return self._get, args, self._set, args

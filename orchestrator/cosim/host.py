@@ -284,6 +284,9 @@ class RealPort:
     this removes fmpy's per-call array construction from the master's inner loop.
     """
 
+    #: the FMI functions, as named in a failure
+    GET, SET = "fmi2GetReal", "fmi2SetReal"
+
     def __init__(self, unit: FMUUnit, refs: Sequence[int], values=None):
         self.unit = unit
         self.n = len(refs)
@@ -313,6 +316,13 @@ class RealPort:
         """Write :attr:`values` as they are (a buffer another port has read into)."""
         self._check(self._set(self.unit.fmu.component, self.refs, self.n, self.values),
                     "fmi2SetReal")
+
+    def calls(self) -> tuple:
+        """``(get, get arguments, set, set arguments)``: the raw calls of :meth:`read` and
+        :meth:`send`, bound to this instance and buffer (for a loop that checks the
+        status itself and calls :meth:`_check` on failure)."""
+        args = (self.unit.fmu.component, self.refs, self.n, self.values)
+        return self._get, args, self._set, args
 
 
 def _buffer(n: int, values=None):
@@ -448,6 +458,7 @@ class OrderedExchange:
             else:
                 self.rest.append(port)
             offset += len(names)
+        self._bind()
         self._view = np.frombuffer(self.pool, dtype=np.float64)
         self._take = np.array([position[tuple(col.split(".", 1))] for col in columns],
                               dtype=np.intp)
@@ -456,12 +467,22 @@ class OrderedExchange:
     def _slice(self, offset: int, n: int):
         return (c_double * n).from_buffer(self.pool, offset * sizeof(c_double))
 
+    def _bind(self) -> None:
+        """The exchange as a flat list of raw calls, bound once (per instance)."""
+        self._calls = []
+        for port, writes in self.steps:
+            get, args, _, _ = port.calls()
+            self._calls.append((get, args, port, port.GET))
+            for write in writes:
+                _, _, set_, set_args = write.calls()
+                self._calls.append((set_, set_args, write, write.SET))
+
     def run(self) -> None:
         """Transfer every connection in dependency order."""
-        for port, writes in self.steps:
-            port.read()
-            for write in writes:
-                write.send()
+        for call, args, port, function in self._calls:
+            status = call(*args)
+            if status > 1:
+                port._check(status, function)
 
     def read_rest(self) -> None:
         """Read the recorded outputs that the exchange's reads do not carry."""
