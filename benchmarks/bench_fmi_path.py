@@ -336,13 +336,19 @@ def main() -> None:
     h = sc.simulation.communication_step
     ours = fmu_paths()
     tmp = Path(tempfile.mkdtemp(prefix="bench_fmi_path_"))
-    nothing = {"Vehicle": build_do_nothing(ours["Vehicle"], tmp),
-               "Pavement": build_do_nothing(ours["Pavement"], tmp)}
+    built: dict = {}
+
+    def nothing_fmus() -> dict:
+        """The do-nothing FMUs, built on first use."""
+        if not built:
+            built.update({k: build_do_nothing(ours[k], tmp) for k in ("Vehicle", "Pavement")})
+        return built
+
     sets = {"ours": ours}
     if args.baseline is not None:
         sets["baseline"] = {k: args.baseline / f"{k}.fmu" for k in ("Vehicle", "Pavement")}
-    cases = {"floor": lambda how: steps_of(open_units(nothing, sc), how, args.steps, h),
-             "raw floor": lambda how: raw_calls(open_units(nothing, sc), args.steps, h),
+    cases = {"floor": lambda how: steps_of(open_units(nothing_fmus(), sc), how, args.steps, h),
+             "raw floor": lambda how: raw_calls(open_units(nothing_fmus(), sc), args.steps, h),
              "units (no FMI)": lambda how: units_in_process(sc, args.steps, h),
              "model, FMU's groups": lambda how: model_in_process(sc, args.steps, h),
              "slaves (no FMI)": lambda how: slaves_in_process(open_units(ours, sc),
