@@ -49,6 +49,17 @@ class LazyOutputs(Mapping):
                 self._done.add(group)
         return self._values[name]
 
+    def forget(self, names) -> None:
+        """Drop the outputs ``names`` and every output computed in a group with them: the
+        next read of one of them computes its group anew. The adapter calls this for the
+        outputs that depend on an input it has just set (the others stay valid)."""
+        groups = {self._groups[name] for name in names if name in self._groups}
+        if groups & self._done:
+            self._done -= groups
+            for name, group in self._groups.items():
+                if group in groups:
+                    self._values.pop(name, None)
+
     def __iter__(self):
         return iter(self._groups)
 
@@ -114,7 +125,17 @@ class Unit:
         self.inputs[name][index] = value
 
     def check_inputs(self) -> None:
-        """Raise :class:`NonFiniteInputError` naming the first non-finite input."""
+        """Raise :class:`NonFiniteInputError` naming the first non-finite input.
+
+        The common case costs one sum of plain floats: a NaN or an infinity makes the
+        sum non-finite (a finite sum proves every input finite); only then, or when
+        finite inputs overflow the sum, are the inputs searched one by one.
+        """
+        total = 0.0
+        for values in self.inputs.values():
+            total += sum(values.tolist())
+        if math.isfinite(total):
+            return
         for name, values in self.inputs.items():
             bad = ~np.isfinite(values)
             if bad.any():
