@@ -1,7 +1,11 @@
-"""Compiled step kernel of the pavement (``pavement_kernel.c``), called through ctypes.
+"""Compiled step kernels, called through ctypes: one shared library from every C source here.
 
-The pure-numpy model (:mod:`fmus.pavement.model`) is the reference definition and the
-default. The kernel is **opt-in**: ``VRCOSIM_KERNEL=c`` in the environment of the process
+``pavement_kernel.c`` steps the pavement, ``pavement_outputs.c`` evaluates its outputs
+(shape functions at the loads, deflections, strains), ``vehicle_kernel.c`` steps the
+vehicle, and ``coupled_kernel.c`` is the fused monolithic step (both units and their
+exchange in one call, :mod:`fmus.kernel.coupled_kernel`). The pure-numpy models
+(:mod:`fmus.pavement.model`, :mod:`fmus.vehicle.model`) are the reference definition and
+the default. The kernel is **opt-in**: ``VRCOSIM_KERNEL=c`` in the environment of the process
 that steps the unit (the orchestrator for in-process units and the monolithic solver; the
 FMU's process, which inherits it, for Pavement.fmu). ``VRCOSIM_KERNEL`` unset or
 ``numpy`` keeps numpy, whose results are bit for bit those of the project without a
@@ -16,8 +20,9 @@ is the ``products:`` part of :func:`kernel_report` (and ``PavementKernel.blas_re
 Where the library comes from, in this order:
 
 1. a prebuilt ``pavement_kernel_linux64_<variant>.so`` next to this file, whose record
-   ``pavement_kernel_linux64.txt`` names the sha256 of the ``pavement_kernel.c`` beside it
-   (what ``fmus/build.py`` ships inside Pavement.fmu, under ``resources/``);
+   ``pavement_kernel_linux64.txt`` names the sha256 of the sources beside it
+   (:func:`source_hash`; what ``fmus/build.py`` ships inside both FMUs, under
+   ``resources/``);
 2. compiled on demand with the FMU builder's compiler discovery (``$CC``, ``gcc``,
    ``cc``) into ``$VRCOSIM_FMU_CACHE/kernel`` (default ``~/.cache/vrcosim/fmus/kernel``),
    keyed by the source hash, the compiler and the flags.
@@ -30,9 +35,12 @@ If neither works (no compiler, not linux x86-64, a failed compilation), or the v
 per process. The path a unit took is its attribute ``kernel_path`` (``"c"`` or
 ``"numpy"``) and :func:`kernel_report` says why.
 
-Every configuration of the pavement's *step* is covered: "full"/"self" coupling,
+Every configuration of the pavement's step is covered: "full"/"self" coupling,
 nonlinear on/off, viscoelastic on/off, any number of loads, contact patches, internal
-hold "start"/"midpoint" (the local response only changes the outputs, which stay numpy).
+hold "start"/"midpoint". The outputs kernel evaluates the
+outputs at the load points (a contact patch only changes the step's modal load); with
+``local_response = "corrected"`` the corrected outputs stay numpy. Every kernel is chosen the same way
+(:func:`choose`): one opt-in, one fallback to numpy, one warning per process.
 """
 from __future__ import annotations
 
