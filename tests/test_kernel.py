@@ -253,6 +253,20 @@ def test_numpy_is_the_default(monkeypatch):
 
 
 @needs_kernel
+def test_the_report_names_the_last_choice_with_the_library_still_loaded(monkeypatch):
+    # results.json records kernel_report(): a numpy unit after a compiled one (one process,
+    # one loaded library) must not be reported as compiled, nor the reverse
+    for choice, path in (("c", "c"), ("numpy", "numpy"), ("c", "c"), ("numpy", "numpy")):
+        monkeypatch.setenv(kernel.ENV, choice)
+        unit = PavementUnit(PavementParams())
+        assert unit.kernel_path == path
+        assert kernel.kernel_report().startswith(f"{path}: "), (choice, kernel.kernel_report())
+    monkeypatch.setenv(kernel.ENV, "c")
+    PavementUnit(PavementParams())
+    assert "; products: " in kernel.kernel_report()
+
+
+@needs_kernel
 def test_compiled_on_demand_into_the_cache_keyed_by_source(monkeypatch, tmp_path):
     _reset_kernel_module(monkeypatch, tmp_path)
     path, status = kernel.compile_library()

@@ -94,7 +94,8 @@ for _row, _cols in enumerate(((0, 1), (0, 1), (4, 5), (4, 5), (2, 6), (7,))):
 
 _LIBRARY = None          # the loaded ctypes library, once found
 _LIBRARY_VARIANT = None  # its ISA variant
-_REPORT = "not loaded"   # where it came from, or why there is none
+_REPORT = "not loaded"   # the last choice: where the library came from, or why numpy
+_LIBRARY_STATUS = ""     # where the loaded library came from ("c: ...")
 _WARNED = False
 
 
@@ -252,7 +253,7 @@ def declare(lib) -> None:
 
 def load_library():
     """Return the loaded kernel library (ctypes.CDLL) or None; see :func:`kernel_report`."""
-    global _LIBRARY, _LIBRARY_VARIANT, _REPORT
+    global _LIBRARY, _LIBRARY_VARIANT, _LIBRARY_STATUS, _REPORT
     if not _platform_ok():
         _REPORT = f"numpy: the platform is {sys.platform}/{platform.machine()}, not linux x86-64"
         return None
@@ -262,6 +263,8 @@ def load_library():
         _REPORT = f"numpy: {err}"
         return None
     if _LIBRARY is not None and _LIBRARY_VARIANT == isa:
+        if not _REPORT.startswith("c: "):   # a unit before chose numpy: this one takes c
+            _REPORT = _LIBRARY_STATUS
         return _LIBRARY
     path, status = _prebuilt(isa), f"prebuilt {isa} (shipped in the FMU)"
     if path is None:
@@ -278,7 +281,8 @@ def load_library():
         _REPORT = f"numpy: loading {path} failed: {err}"
         return None
     declare(lib)
-    _LIBRARY, _LIBRARY_VARIANT, _REPORT = lib, isa, f"c: {status}: {path}"
+    _LIBRARY, _LIBRARY_VARIANT = lib, isa
+    _LIBRARY_STATUS = _REPORT = f"c: {status}: {path}"
     return lib
 
 
@@ -415,11 +419,11 @@ def choose(what: str, build, declined=(ValueError,)):
     try:
         choice = requested()
     except ValueError as err:
+        _set_report(f"numpy: {err}")
         _warn_once(what, str(err))
         return None, "numpy"
-    if choice == "numpy":
-        if _LIBRARY is None:
-            _set_report(f"numpy: ${ENV} is unset or numpy (the default)")
+    if choice == "numpy":   # the report is the last choice's, even with a library loaded
+        _set_report(f"numpy: ${ENV} is unset or numpy (the default)")
         return None, "numpy"
     lib = load_library()
     if lib is None:
@@ -428,6 +432,7 @@ def choose(what: str, build, declined=(ValueError,)):
     try:
         return build(lib), "c"
     except declined as err:
+        _set_report(f"numpy: the {what} kernel does not cover this configuration: {err}")
         _warn_once(what, str(err))
         return None, "numpy"
 
