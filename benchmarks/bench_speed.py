@@ -291,21 +291,22 @@ def fmu_run(master: str, scenario, paths):
 
 
 # --------------------------------------------------------------------------- FMI floor
-_NOOP_VEHICLE = '''\
+_NOOP_FMU = '''\
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
 N = {n}
+INPUTS, OUTPUTS = {inputs!r}, {outputs!r}
 
 
-class NoopVehicle(Fmi2Slave):
-    """Inputs w[i], wdot[i]; outputs x[i], y[i], vx[i], F[i]; do_step does nothing."""
+class {cls}(Fmi2Slave):
+    """Inputs {inputs}[i]; outputs {outputs}[i]; do_step does nothing."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.values = {{}}
-        for port, causality in (("w", Fmi2Causality.input), ("wdot", Fmi2Causality.input),
-                                ("x", Fmi2Causality.output), ("y", Fmi2Causality.output),
-                                ("vx", Fmi2Causality.output), ("F", Fmi2Causality.output)):
+        ports = [(p, Fmi2Causality.input) for p in INPUTS] + \
+            [(p, Fmi2Causality.output) for p in OUTPUTS]
+        for port, causality in ports:
             for i in range(1, N + 1):
                 name = f"{{port}}[{{i}}]"
                 # outputs hold distinct values, so a transfer is visible
@@ -318,34 +319,9 @@ class NoopVehicle(Fmi2Slave):
     def do_step(self, current_time, step_size):
         return True
 '''
-
-_NOOP_PAVEMENT = '''\
-from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-N = {n}
-
-
-class NoopPavement(Fmi2Slave):
-    """Inputs F[i], x[i], y[i], vx[i]; outputs w[i], wdot[i]; do_step does nothing."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.values = {{}}
-        for port, causality in (("F", Fmi2Causality.input), ("x", Fmi2Causality.input),
-                                ("y", Fmi2Causality.input), ("vx", Fmi2Causality.input),
-                                ("w", Fmi2Causality.output), ("wdot", Fmi2Causality.output)):
-            for i in range(1, N + 1):
-                name = f"{{port}}[{{i}}]"
-                # outputs hold distinct values, so a transfer is visible
-                self.values[name] = 0.0 if causality == Fmi2Causality.input else {base} + len(self.values)
-                self.register_variable(Real(
-                    name, causality=causality, getter=lambda name=name: self.values[name],
-                    **({{"setter": lambda v, name=name: self.values.__setitem__(name, v)}}
-                       if causality == Fmi2Causality.input else {{}})))
-
-    def do_step(self, current_time, step_size):
-        return True
-'''
+#: role -> (class name, input ports, output ports, first output value) of a do-nothing FMU
+_NOOP_ROLES = {"vehicle": ("NoopVehicle", ("w", "wdot"), ("x", "y", "vx", "F"), 100.0),
+               "pavement": ("NoopPavement", ("F", "x", "y", "vx"), ("w", "wdot"), 200.0)}
 
 
 def build_noop_pair(out_dir, n: int = 4) -> dict:
@@ -365,14 +341,14 @@ def build_noop_pair(out_dir, n: int = 4) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for role, cls, script in (("vehicle", "NoopVehicle", _NOOP_VEHICLE),
-                              ("pavement", "NoopPavement", _NOOP_PAVEMENT)):
+    for role, (cls, inputs, outputs, base) in _NOOP_ROLES.items():
         stage = Path(tempfile.mkdtemp(prefix="noop_fmu_"))
         saved = list(sys.path)
         try:
             # the module name is the model identifier: one per role, built once
             source = stage / f"{cls.lower()}.py"
-            source.write_text(script.format(n=n, base=100.0 if role == "vehicle" else 200.0))
+            source.write_text(_NOOP_FMU.format(n=n, cls=cls, inputs=list(inputs),
+                                               outputs=list(outputs), base=base))
             paths[role] = Path(FmuBuilder.build_FMU(source, dest=out_dir / f"{cls}.fmu"))
         finally:
             sys.path[:] = saved

@@ -2,26 +2,8 @@
 
 The logic is backend-neutral in :mod:`fmus.fmi_adapter_core` (shared with the FMI 3.0
 adapter, :mod:`fmus.fmi3_adapter`); this module binds it to pythonfmu. :class:`UnitAdapter`
-registers every variable of an interface table
-(:mod:`fmus.interface`) on a pythonfmu slave and maps the FMI calls onto a
-:class:`fmus.unit.Unit`:
-
-* parameters are collected in initialization mode and turned into the model's parameter
-  dataclass in ``exitInitializationMode``, where they are validated (one log message per
-  problem, naming the variable and the value);
-* inputs are written straight into ``unit.inputs``; outputs are computed by
-  ``unit.outputs()`` from the state and the *latest* inputs when they are read (cached
-  until the state or a parameter changes, or an input that the output is declared to
-  depend on: after ``SetReal`` of the deflections the vehicle's positions are not
-  computed again), so direct feedthrough is right when a master sets inputs and reads
-  outputs at the same communication point; ``GetReal``/``SetReal`` of a list of value
-  references follow a plan made once per list, and each output becomes plain floats
-  once per computation;
-* ``doStep`` calls ``unit.do_step`` (whole internal steps, inputs held); a tire off the
-  plate gives fmi2Discard, every other failure is logged with status error and aborts
-  the call with fmi2Error (see :class:`FmiError`);
-* the FMU state is the unit's whole solver state plus the parameter values; it is
-  serialized exactly (raw float64 bytes), without pickle.
+maps the FMI calls onto a :class:`fmus.unit.Unit` as the core's module docstring says
+(parameters, inputs and lazy outputs, ``doStep`` and its statuses, the FMU state).
 
 This module travels inside each FMU as part of a uniquely named copy of the ``fmus``
 package, so it must only use relative imports of the model code.
