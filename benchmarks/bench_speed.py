@@ -4,7 +4,8 @@ Rows (all at h = dt = 1 ms; "numpy" and "kernel" are ``VRCOSIM_KERNEL=numpy`` an
 so whatever the installed code compiles -- pavement step, vehicle, fused monolithic step --
 is what the "kernel" column runs):
 
-* **default scenario** -- the monolithic solver's bare step (``evaluate`` + ``advance``),
+* **default scenario** -- the monolithic solver's bare step (``evaluate`` + ``advance``;
+  with the fused kernel one ``CoupledKernel.steps`` call per step, no output row),
   the monolithic run loop (``run_monolithic``: output row, finite check, recorder), and
   every FMU master of the jacobi family through fmpy and the FMUs (``jacobi``,
   ``jacobi-lagged`` and any master added to ``MASTERS`` later, e.g. a lean path);
@@ -249,13 +250,27 @@ def mono_bare(scenario) -> tuple[float, float, str]:
 
     solver = MonolithicSolver(scenario.vehicle, scenario.pavement)
     n = int(round(scenario.simulation.stop_time / solver.dt))
-    state = solver.advance(solver.initial_state(), solver.evaluate(solver.initial_state()))
-    evaluate, advance = solver.evaluate, solver.advance
-    c0, w0 = time.process_time(), time.perf_counter()
-    for _ in range(n - 1):
-        state = advance(state, evaluate(state))
-    c1, w1 = time.process_time(), time.perf_counter()
-    return (c1 - c0) / (n - 1) * 1e6, (w1 - w0) / (n - 1) * 1e6, f"pavement={solver.kernel_path}"
+    if solver.fused is not None:
+        # the fused step: one C call per step, no output row (the monolithic master's
+        # stepping at h = dt, MonolithicMaster._fused_steps)
+        fused = solver.fused
+        state = fused.new_state()
+        fused.steps(state, 1)
+        steps = fused.steps
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(n - 1):
+            steps(state, 1)
+        c1, w1 = time.process_time(), time.perf_counter()
+        path = f"pavement={solver.kernel_path} vehicle={solver.vehicle_kernel_path} fused=True"
+    else:
+        state = solver.advance(solver.initial_state(), solver.evaluate(solver.initial_state()))
+        evaluate, advance = solver.evaluate, solver.advance
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(n - 1):
+            state = advance(state, evaluate(state))
+        c1, w1 = time.process_time(), time.perf_counter()
+        path = f"pavement={solver.kernel_path} vehicle={solver.vehicle_kernel_path}"
+    return (c1 - c0) / (n - 1) * 1e6, (w1 - w0) / (n - 1) * 1e6, path
 
 
 def mono_run(scenario):

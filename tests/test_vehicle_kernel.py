@@ -197,6 +197,42 @@ def test_solver_api_equals_the_master_fused_blocks_bit_for_bit(monkeypatch):
 
 
 @needs_kernel
+def test_one_step_per_call_skips_only_a_repeated_evaluation(monkeypatch):
+    """steps(state, 1) does not evaluate again the state its previous call left evaluated:
+    1 step per call == 50 steps per call bit for bit; a state written from outside and
+    marked changed() is evaluated again (a stale workspace would step the old forces)."""
+    from vrcosim.cosim.monolithic import MonolithicSolver
+
+    monkeypatch.setenv(kernel.ENV, "c")
+    system = vrcosim.load_scenario(TWO).system()
+    solver = MonolithicSolver([v.model for v in system.vehicles], system.pavement.model)
+    fused = solver.fused
+    other = fused.new_state()          # a different state at step 50: perturbed start
+    other.Zv[0] = 0.05
+    fused.steps(other, 50)
+    one, block = fused.new_state(), fused.new_state()
+    assert fused.steps(block, 50, row=True) == -1
+    row_block = fused.row.copy()
+    for _ in range(50):
+        assert fused.steps(one, 1, row=True) == -1
+    row_one = fused.row.copy()
+    assert one.n == block.n == 50
+    np.testing.assert_array_equal(one.block, block.block)
+    np.testing.assert_array_equal(row_one, row_block)
+    # the workspace now holds one's evaluation; write other's state into one
+    one.block[:] = other.block
+    one.changed()
+    fresh = fused.new_state()
+    fresh.block[:], fresh.n = other.block, other.n
+    fused.steps(one, 1, row=True)
+    row_changed = fused.row.copy()
+    fused.steps(fresh, 1, row=True)
+    np.testing.assert_array_equal(one.block, fresh.block)
+    np.testing.assert_array_equal(row_changed, fused.row)
+    assert not np.array_equal(row_changed, row_one)
+
+
+@needs_kernel
 @pytest.mark.parametrize("case", ["one", "two"])
 def test_off_plate_message_is_numpy_s(monkeypatch, case):
     if case == "one":

@@ -70,15 +70,20 @@ void cpl_advance(const cpl_model *m, long n, double *Z, double *Zv, double *Za, 
 }
 
 long cpl_steps(const cpl_model *m, long k, long n, double *Z, double *Zv, double *Za,
-               double *U, double *V, double *A, double *X, double *row, long *done)
+               double *U, double *V, double *A, double *X, double *row, long *done,
+               long evaluated)
 {
     long off = -1, j = 0;
     for (; j < k; ++j) {
-        off = cpl_evaluate(m, n + j, Z, Zv, U, V);
-        if (off >= 0) break;
+        /* the state n is evaluated already: the workspace holds what cpl_evaluate would
+         * write again (it is a function of the state alone) */
+        if (!(evaluated && j == 0)) {
+            off = cpl_evaluate(m, n + j, Z, Zv, U, V);
+            if (off >= 0) break;
+        }
         cpl_advance(m, n + j, Z, Zv, Za, U, V, A, X);
     }
-    if (off < 0) off = cpl_evaluate(m, n + j, Z, Zv, U, V);
+    if (off < 0 && !(evaluated && k == 0)) off = cpl_evaluate(m, n + j, Z, Zv, U, V);
     if (done) *done = j;
     if (off < 0 && row) cpl_row(m, Z, U, V, row);
     return off;

@@ -6,7 +6,7 @@
 #include "pavement_outputs.h"
 #include "vehicle_kernel.h"
 
-#define CPL_KERNEL_VERSION 1
+#define CPL_KERNEL_VERSION 2
 
 /* Mirror: fmus/kernel/coupled_kernel.py _CplModel (same field order). The vehicles'
  * wheels are the pavement's loads, vehicle by vehicle (system order). */
@@ -45,9 +45,13 @@ void cpl_advance(const cpl_model *m, long n, double *Z, double *Zv, double *Za, 
  * MonolithicSolver.evaluate + advance; then the new state is evaluated too. If row is
  * not NULL, MonolithicSolver.output_row of the final state is written there. Returns -1,
  * or the index of a load off the plate: *done (if not NULL) is the number of steps taken,
- * the state is the one at step n + *done, where it was found. */
+ * the state is the one at step n + *done, where it was found. evaluated != 0 says that
+ * the state n was the last one given to cpl_evaluate (by the previous cpl_steps, which
+ * returned -1, with nothing written into the state since): its evaluation is not
+ * repeated (one evaluation per step instead of two when stepping one step per call). */
 long cpl_steps(const cpl_model *m, long k, long n, double *Z, double *Zv, double *Za,
-               double *U, double *V, double *A, double *X, double *row, long *done);
+               double *U, double *V, double *A, double *X, double *row, long *done,
+               long evaluated);
 /* MonolithicSolver.output_row of the state last given to cpl_evaluate (which must have
  * returned -1): each vehicle's F, x, y, vx, (z_b, theta, phi), z_t, a_b, r; then the
  * pavement's w, w_dot, w_probe, wdot_probe, eps1, eps2 */

@@ -18,7 +18,7 @@ from .pavement_outputs import PavementOutputsKernel
 
 __all__ = ["CoupledKernel", "FusedState", "KERNEL_VERSION"]
 
-KERNEL_VERSION = 1
+KERNEL_VERSION = 2
 _P, _L = ctypes.c_void_p, ctypes.c_long
 
 
@@ -42,7 +42,7 @@ def _declare(lib) -> None:
     lib.cpl_advance.restype = None
     lib.cpl_advance.argtypes = [_P, _L] + [_P] * 7
     lib.cpl_steps.restype = _L
-    lib.cpl_steps.argtypes = [_P, _L, _L] + [_P] * 9
+    lib.cpl_steps.argtypes = [_P, _L, _L] + [_P] * 9 + [_L]
     lib.cpl_row.restype = None
     lib.cpl_row.argtypes = [_P] * 5
     lib.cpl_row_size.restype = _L
@@ -77,6 +77,13 @@ class FusedState:
         self.pointers = (base, base + size * n_dof, base + 2 * size * n_dof,
                          *(base + size * (3 * n_dof + k * mn) for k in range(4)))
         self.n = 0
+        self.changed()
+
+    def changed(self) -> None:
+        """Say that the arrays were written from outside the kernel: the next
+        :meth:`CoupledKernel.steps` evaluates the state again instead of trusting the
+        evaluation its previous call left in the workspace."""
+        self.token = object()
 
 
 class CoupledKernel:
@@ -140,6 +147,8 @@ class CoupledKernel:
         self.row = np.zeros(self.row_size)
         self._done = ctypes.c_long(0)
         self._done_ptr = ctypes.addressof(self._done)
+        #: (state token, step) whose evaluation the workspace holds (set by steps)
+        self._evaluated = None
 
     def new_state(self) -> FusedState:
         """A state at rest (all zero) at step 0."""
@@ -148,21 +157,30 @@ class CoupledKernel:
     def evaluate(self, n: int, Z, Zv, U, V) -> int:
         """Fill the workspace (:attr:`work`) at state ``n``; return -1, or the index of the
         first load off the plate. Arrays C-contiguous float64 (not checked)."""
+        self._evaluated = None
         return self.lib.cpl_evaluate(self.pointer, n, Z.ctypes.data, Zv.ctypes.data,
                                      U.ctypes.data, V.ctypes.data)
 
     def advance(self, n: int, Z, Zv, Za, U, V, A, X) -> None:
         """The step from the state ``n`` last evaluated, in place on the arrays given."""
+        self._evaluated = None
         self.lib.cpl_advance(self.pointer, n, Z.ctypes.data, Zv.ctypes.data, Za.ctypes.data,
                              U.ctypes.data, V.ctypes.data, A.ctypes.data, X.ctypes.data)
 
     def steps(self, state: FusedState, k: int, row: bool = False) -> int:
         """Take ``k`` steps in place on ``state`` and evaluate the new state (then
         :attr:`row` holds its output row if ``row``); return -1, or the index of a load
-        off the plate at the state reached (``state.n`` counts the steps taken)."""
+        off the plate at the state reached (``state.n`` counts the steps taken).
+
+        The state this call leaves evaluated is not evaluated again by the next call on
+        it (unless :meth:`FusedState.changed`, :meth:`evaluate` or :meth:`advance` came
+        in between): one evaluation per step, also at one step per call."""
+        evaluated = self._evaluated == (state.token, state.n)
         off = self.lib.cpl_steps(self.pointer, k, state.n, *state.pointers,
-                                 self.row.ctypes.data if row else None, self._done_ptr)
+                                 self.row.ctypes.data if row else None, self._done_ptr,
+                                 int(evaluated))
         state.n += self._done.value
+        self._evaluated = (state.token, state.n) if off < 0 else None
         return off
 
     def output_row(self, state: FusedState) -> np.ndarray:

@@ -1,26 +1,47 @@
 /* The pavement's per-step outputs, see pavement_outputs.h. Element-wise terms keep the
  * order of numpy's expressions in fmus/pavement/model.py; the sums over modes are plain
- * loops (numpy's go through BLAS), so results agree with numpy to rounding. */
+ * loops (numpy's go through BLAS), the x modes summed first (as axpy over the y modes),
+ * so results agree with numpy to rounding. */
 #include <math.h>
+#include <string.h>
 
 #include "pavement_outputs.h"
+
+/* every RESEED-th mode's sine and cosine from sin/cos, the modes between by the angle
+ * addition sin((k+1)a) = sin(ka) cos(a) + cos(ka) sin(a) (alpha_k = (k+1) alpha_0, which
+ * PavementOutputsKernel checks), a quarter of the calls. RESEED = 4 keeps outputs as close
+ * to the exact values (long double) as numpy in an ill-conditioned case of
+ * tests/test_pavement_outputs_kernel.py (w_dot, 400x cancellation): 3.7e-13 vs numpy 4.3e-13
+ * relative; RESEED = 8 gave 1.5e-12 */
+#define RESEED 4
+
+static void sin_cos_modes(long N, double z, const double *rate, double *s, double *c)
+{
+    const double step = z * rate[0], s1 = sin(step), c1 = cos(step);
+    for (long k = 0; k < N; ++k) {
+        if (k % RESEED == 0) {
+            const double arg = z * rate[k];
+            s[k] = sin(arg);
+            c[k] = cos(arg);
+        } else {
+            s[k] = s[k - 1] * c1 + c[k - 1] * s1;
+            c[k] = c[k - 1] * c1 - s[k - 1] * s1;
+        }
+    }
+}
 
 void pav_shapes(const pav_out_model *m, long n, const double *x, const double *y, double *sx,
                 double *dsx, double *sy, double *cy)
 {
     const long NM = m->NM, NN = m->NN;
     for (long i = 0; i < n; ++i) {
-        const double xi = x[i], yi = y[i];
-        for (long k = 0; k < NM; ++k) {
-            const double ax = xi * m->alpha[k];        /* np.outer(x, alpha) */
-            sx[i * NM + k] = sin(ax);
-            dsx[i * NM + k] = cos(ax) * m->alpha[k];   /* np.cos(ax) * alpha */
-        }
-        for (long k = 0; k < NN; ++k) {
-            const double gy = yi * m->gamma[k];
-            sy[i * NN + k] = sin(gy);
-            cy[i * NN + k] = cos(gy) * m->gamma[k];
-        }
+        double *sxi = sx + i * NM, *dsxi = dsx + i * NM, *syi = sy + i * NN, *cyi = cy + i * NN;
+        sin_cos_modes(NM, x[i], m->alpha, sxi, dsxi);
+        for (long k = 0; k < NM; ++k)
+            dsxi[k] *= m->alpha[k];                     /* np.cos(ax) * alpha */
+        sin_cos_modes(NN, y[i], m->gamma, syi, cyi);
+        for (long k = 0; k < NN; ++k)
+            cyi[k] *= m->gamma[k];                      /* np.cos(gy) * gamma */
     }
 }
 
@@ -33,23 +54,37 @@ static inline double dot(long N, const double *row, const double *s)
     return acc;
 }
 
+/* out[l] += s * row[l], l < N: the sums over the x modes as axpy over the y modes,
+ * which vectorise (a dot product per mode is one chain of dependent additions) */
+static inline void axpy(long N, double s, const double *row, double *out)
+{
+    for (long l = 0; l < N; ++l)
+        out[l] += s * row[l];
+}
+
 void pav_deflection(const pav_out_model *m, long n, const double *U, const double *U_dot,
                     const double *sx, const double *dsx, const double *sy, const double *vx,
                     double *w, double *w_dot)
 {
     const long NM = m->NM, NN = m->NN;
-    for (long i = 0; i < n; ++i) {
-        const double *sxi = sx + i * NM, *dsxi = dsx + i * NM, *syi = sy + i * NN;
-        double wi = 0.0, rate = 0.0, slope = 0.0;
-        for (long k = 0; k < NM; ++k) {
-            const double r = dot(NN, U + k * NN, syi);
-            const double rd = dot(NN, U_dot + k * NN, syi);
-            wi += sxi[k] * r;
-            rate += sxi[k] * rd;
-            slope += dsxi[k] * r;
+    if (n <= 0) return;
+    /* sx @ U, sx @ U_dot, dsx @ U of every point (n, NN): U read once for all points */
+    double su[n][NN], sud[n][NN], dsu[n][NN];
+    memset(su, 0, sizeof su);
+    memset(sud, 0, sizeof sud);
+    memset(dsu, 0, sizeof dsu);
+    for (long k = 0; k < NM; ++k) {
+        const double *row = U + k * NN, *row_dot = U_dot + k * NN;
+        for (long i = 0; i < n; ++i) {
+            axpy(NN, sx[i * NM + k], row, su[i]);
+            axpy(NN, sx[i * NM + k], row_dot, sud[i]);
+            axpy(NN, dsx[i * NM + k], row, dsu[i]);
         }
-        w[i] = wi;
-        w_dot[i] = rate + vx[i] * slope;   /* rate + vx * slope */
+    }
+    for (long i = 0; i < n; ++i) {
+        const double *syi = sy + i * NN;
+        w[i] = dot(NN, su[i], syi);
+        w_dot[i] = dot(NN, sud[i], syi) + vx[i] * dot(NN, dsu[i], syi);   /* rate + vx * slope */
     }
 }
 
@@ -61,23 +96,27 @@ void pav_strains(const pav_out_model *m, long n, const double *U, const double *
     const double *alpha = m->alpha, *gamma = m->gamma;
     const double z1 = m->z_bottom[0], z2 = m->z_bottom[1];
     const double half_z1 = 0.5 * z1, half_z2 = 0.5 * z2, abs_z1 = fabs(z1), abs_z2 = fabs(z2);
+    if (n <= 0) return;
+    /* (sx * alpha ** 2) @ U, sx @ U, dsx @ U of every point (n, NN): U read once */
+    double au[n][NN], su[n][NN], du[n][NN];
+    memset(au, 0, sizeof au);
+    memset(su, 0, sizeof su);
+    memset(du, 0, sizeof du);
+    for (long k = 0; k < NM; ++k) {
+        const double *row = U + k * NN, a2 = alpha[k] * alpha[k];
+        for (long i = 0; i < n; ++i) {
+            axpy(NN, sx[i * NM + k] * a2, row, au[i]);
+            axpy(NN, sx[i * NM + k], row, su[i]);
+            axpy(NN, dsx[i * NM + k], row, du[i]);
+        }
+    }
     for (long i = 0; i < n; ++i) {
-        const double *sxi = sx + i * NM, *dsxi = dsx + i * NM, *syi = sy + i * NN,
-                     *cyi = cy + i * NN;
+        const double *syi = sy + i * NN, *cyi = cy + i * NN;
         double sxx = 0.0, syy = 0.0, sxy = 0.0;
-        for (long k = 0; k < NM; ++k) {
-            const double *row = U + k * NN;
-            double r = 0.0, rg = 0.0, rc = 0.0;
-            for (long l = 0; l < NN; ++l) {
-                const double g2 = gamma[l] * gamma[l];   /* gamma ** 2 */
-                r += row[l] * syi[l];
-                rg += row[l] * (syi[l] * g2);            /* sy * g2 */
-                rc += row[l] * cyi[l];
-            }
-            const double a2 = alpha[k] * alpha[k];       /* alpha ** 2 */
-            sxx += (sxi[k] * a2) * r;                    /* (sx * a2) @ U */
-            syy += sxi[k] * rg;
-            sxy += dsxi[k] * rc;
+        for (long l = 0; l < NN; ++l) {
+            sxx += au[i][l] * syi[l];
+            syy += su[i][l] * (syi[l] * (gamma[l] * gamma[l]));   /* sy * gamma ** 2 */
+            sxy += du[i][l] * cyi[l];
         }
         const double xx = -sxx, yy = -syy, xy = sxy;
         /* principal_strain: 0.5 * z * (xx + yy) + abs(z) * hypot(0.5 * (xx - yy), xy) */

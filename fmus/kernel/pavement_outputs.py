@@ -137,6 +137,12 @@ class PavementOutputsKernel:
         self.NM, self.NN = p.NM, p.NN
         self._alpha = np.ascontiguousarray(model.alpha, dtype=float)
         self._gamma = np.ascontiguousarray(model.gamma, dtype=float)
+        for name, rate in (("alpha", self._alpha), ("gamma", self._gamma)):
+            # pav_shapes steps sin/cos of mode k + 1 from mode k: rate_k = (k + 1) rate_0
+            multiples = np.arange(1, rate.size + 1) * rate[0]
+            if np.abs(rate - multiples).max() > 1e-14 * np.abs(rate).max():
+                raise ValueError(f"model.{name} is not (1, 2, ...) * {name}[0]: the compiled "
+                                 f"shape functions do not apply")
         s = self.struct = _OutModel()
         s.NM, s.NN = p.NM, p.NN
         s.alpha, s.gamma = self._alpha.ctypes.data, self._gamma.ctypes.data
