@@ -179,6 +179,12 @@ static void loops_stride2(const double *L, long lda, const double *R, long ldr, 
     matmul_loops(L, lda, 2, R, ldr, O, ldo, rows, inner, cols);
 }
 
+void pav_matmul_loops(const double *L, long lda, const double *R, long ldr, double *O,
+                      long ldo, long rows, long inner, long cols)
+{
+    if (rows > 0 && cols > 0) loops_stride1(L, lda, R, ldr, O, ldo, rows, inner, cols);
+}
+
 /* A product (row-major, leading dimensions lda, ldr, ldo) through BLAS's dgemm (m->dgemm,
  * column-major: out^T = right^T left^T) when it has at least m->blas_min multiply-adds,
  * else through the plain loops. Returns 1 if BLAS computed it. Counts both kinds for

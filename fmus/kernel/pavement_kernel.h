@@ -70,6 +70,11 @@ long pav_workspace_size(const pav_model *m);
 int pav_matmul(const pav_model *m, const double *L, long lda, const double *R, long ldr,
                double *O, long ldo, long rows, long inner, long cols);
 void pav_product_counts(long *loops, long *blas);
+/* O (rows, cols) = L (rows, inner) @ R (inner, cols), row-major with leading dimensions
+ * lda, ldr, ldo: the register-blocked loops of pav_matmul, never BLAS (the small
+ * products of the outputs, pavement_outputs.c) */
+void pav_matmul_loops(const double *L, long lda, const double *R, long ldr, double *O,
+                      long ldo, long rows, long inner, long cols);
 int pav_step(const pav_model *m, long n, const double *U, const double *V,
              const double *A_prev, const double *X, const double *F, const double *sx,
              const double *sy, long n_loads, double *U_out, double *V_out, double *A_out,

@@ -1,10 +1,10 @@
 /* The pavement's per-step outputs, see pavement_outputs.h. Element-wise terms keep the
  * order of numpy's expressions in fmus/pavement/model.py; the sums over modes are plain
- * loops (numpy's go through BLAS), the x modes summed first (as axpy over the y modes),
- * so results agree with numpy to rounding. */
+ * loops (numpy's go through BLAS): the x modes summed first, by the step's register-blocked
+ * product loops (pav_matmul_loops), so results agree with numpy to rounding. */
 #include <math.h>
-#include <string.h>
 
+#include "pavement_kernel.h"
 #include "pavement_outputs.h"
 
 /* every RESEED-th mode's sine and cosine from sin/cos, the modes between by the angle
@@ -54,37 +54,21 @@ static inline double dot(long N, const double *row, const double *s)
     return acc;
 }
 
-/* out[l] += s * row[l], l < N: the sums over the x modes as axpy over the y modes,
- * which vectorise (a dot product per mode is one chain of dependent additions) */
-static inline void axpy(long N, double s, const double *row, double *out)
-{
-    for (long l = 0; l < N; ++l)
-        out[l] += s * row[l];
-}
-
 void pav_deflection(const pav_out_model *m, long n, const double *U, const double *U_dot,
                     const double *sx, const double *dsx, const double *sy, const double *vx,
                     double *w, double *w_dot)
 {
     const long NM = m->NM, NN = m->NN;
     if (n <= 0) return;
-    /* sx @ U, sx @ U_dot, dsx @ U of every point (n, NN): U read once for all points */
-    double su[n][NN], sud[n][NN], dsu[n][NN];
-    memset(su, 0, sizeof su);
-    memset(sud, 0, sizeof sud);
-    memset(dsu, 0, sizeof dsu);
-    for (long k = 0; k < NM; ++k) {
-        const double *row = U + k * NN, *row_dot = U_dot + k * NN;
-        for (long i = 0; i < n; ++i) {
-            axpy(NN, sx[i * NM + k], row, su[i]);
-            axpy(NN, sx[i * NM + k], row_dot, sud[i]);
-            axpy(NN, dsx[i * NM + k], row, dsu[i]);
-        }
-    }
+    /* sx @ U, sx @ U_dot, dsx @ U of every point (n, NN), by the step's product loops */
+    double su[n * NN], sud[n * NN], dsu[n * NN];
+    pav_matmul_loops(sx, NM, U, NN, su, NN, n, NM, NN);
+    pav_matmul_loops(sx, NM, U_dot, NN, sud, NN, n, NM, NN);
+    pav_matmul_loops(dsx, NM, U, NN, dsu, NN, n, NM, NN);
     for (long i = 0; i < n; ++i) {
         const double *syi = sy + i * NN;
-        w[i] = dot(NN, su[i], syi);
-        w_dot[i] = dot(NN, sud[i], syi) + vx[i] * dot(NN, dsu[i], syi);   /* rate + vx * slope */
+        w[i] = dot(NN, su + i * NN, syi);
+        w_dot[i] = dot(NN, sud + i * NN, syi) + vx[i] * dot(NN, dsu + i * NN, syi);   /* rate + vx * slope */
     }
 }
 
@@ -97,26 +81,22 @@ void pav_strains(const pav_out_model *m, long n, const double *U, const double *
     const double z1 = m->z_bottom[0], z2 = m->z_bottom[1];
     const double half_z1 = 0.5 * z1, half_z2 = 0.5 * z2, abs_z1 = fabs(z1), abs_z2 = fabs(z2);
     if (n <= 0) return;
-    /* (sx * alpha ** 2) @ U, sx @ U, dsx @ U of every point (n, NN): U read once */
-    double au[n][NN], su[n][NN], du[n][NN];
-    memset(au, 0, sizeof au);
-    memset(su, 0, sizeof su);
-    memset(du, 0, sizeof du);
-    for (long k = 0; k < NM; ++k) {
-        const double *row = U + k * NN, a2 = alpha[k] * alpha[k];
-        for (long i = 0; i < n; ++i) {
-            axpy(NN, sx[i * NM + k] * a2, row, au[i]);
-            axpy(NN, sx[i * NM + k], row, su[i]);
-            axpy(NN, dsx[i * NM + k], row, du[i]);
-        }
-    }
+    /* (sx * alpha ** 2) @ U, sx @ U, dsx @ U of every point (n, NN) */
+    double sxa[n * NM], au[n * NN], su[n * NN], du[n * NN];
+    for (long i = 0; i < n; ++i)
+        for (long k = 0; k < NM; ++k)
+            sxa[i * NM + k] = sx[i * NM + k] * (alpha[k] * alpha[k]);   /* sx * alpha ** 2 */
+    pav_matmul_loops(sxa, NM, U, NN, au, NN, n, NM, NN);
+    pav_matmul_loops(sx, NM, U, NN, su, NN, n, NM, NN);
+    pav_matmul_loops(dsx, NM, U, NN, du, NN, n, NM, NN);
     for (long i = 0; i < n; ++i) {
         const double *syi = sy + i * NN, *cyi = cy + i * NN;
+        const double *aui = au + i * NN, *sui = su + i * NN, *dui = du + i * NN;
         double sxx = 0.0, syy = 0.0, sxy = 0.0;
         for (long l = 0; l < NN; ++l) {
-            sxx += au[i][l] * syi[l];
-            syy += su[i][l] * (syi[l] * (gamma[l] * gamma[l]));   /* sy * gamma ** 2 */
-            sxy += du[i][l] * cyi[l];
+            sxx += aui[l] * syi[l];
+            syy += sui[l] * (syi[l] * (gamma[l] * gamma[l]));   /* sy * gamma ** 2 */
+            sxy += dui[l] * cyi[l];
         }
         const double xx = -sxx, yy = -syy, xy = sxy;
         /* principal_strain: 0.5 * z * (xx + yy) + abs(z) * hypot(0.5 * (xx - yy), xy) */
