@@ -17,7 +17,10 @@ carried, 5 get / 3 set / 2 doStep, each value copied into the row by ``numpy``).
 ``--baseline DIR`` adds the FMUs in DIR (e.g. built before a change of the adapter) as
 a third set; the end-to-end rows run ``vrcosim``'s run loop (``run_master``).
 
+``--per-call`` times each FMI call of a step instead (numpy and kernel side by side).
+
     python benchmarks/bench_fmi_path.py [--steps 1000] [--repeat 5] [--baseline DIR]
+    python benchmarks/bench_fmi_path.py --per-call --steps 3000
 """
 from __future__ import annotations
 
@@ -320,6 +323,61 @@ def units_in_process(scenario, steps: int, h: float) -> float:
     return time.perf_counter() - start
 
 
+def per_call(cosim: CoSimulation, steps: int, h: float) -> list[tuple[str, np.ndarray]]:
+    """Wall time of each FMI call of a step (2 doStep, then the lean exchange's gets and
+    sets in order), us, one sample per step: where a step's time goes, call by call."""
+    try:
+        calls = [(f"doStep {name}", _fmi_function(u.fmu, "fmi2DoStep"), u.fmu.component)
+                 for name, u in cosim.units.items()]
+        for port, writes in cosim.ordered.steps:
+            calls.append((f"get {port.unit.name} ({port.n} values)", port._get,
+                          (port.unit.fmu.component, port.refs, port.n, port.values)))
+            for w in writes:
+                calls.append((f"set {w.unit.name} ({w.n} values)", w._set,
+                              (w.unit.fmu.component, w.refs, w.n, w.values)))
+        for port in cosim.ordered.rest:
+            calls.append((f"get {port.unit.name} ({port.n} values, recorded only)", port._get,
+                          (port.unit.fmu.component, port.refs, port.n, port.values)))
+        samples = np.zeros((steps, len(calls)))
+        worst = np.zeros(len(calls), dtype=int)     # the largest fmi2Status of each call
+        hh, clock = c_double(h), time.perf_counter
+        for n in range(steps):
+            tt = c_double(n * h)
+            for j, (_, fn, *args) in enumerate(calls):
+                start = clock()
+                if j < len(cosim.units):
+                    status = fn(args[0], tt, hh, 1)
+                else:
+                    status = fn(*args[0])
+                samples[n, j] = clock() - start
+                worst[j] = max(worst[j], status)
+        failed = [calls[j][0] for j in np.flatnonzero(worst > 0)]
+        if failed:
+            raise RuntimeError(f"FMI calls did not return fmi2OK: {', '.join(failed)}")
+        return [(name, samples[:, j] * 1e6) for j, (name, *_) in enumerate(calls)]
+    finally:
+        cosim.close()
+
+
+def print_per_call(paths: dict, sc, steps: int, h: float) -> None:
+    """:func:`per_call` of our FMUs with numpy and with the kernel, side by side."""
+    tables = {kernel or "numpy": per_call(open_units(paths, sc, kernel), steps, h)
+              for kernel in (None, "c")}
+    os.environ.pop("VRCOSIM_KERNEL", None)
+    skip = min(100, steps // 10)    # the first steps warm the caches
+    print(f"per FMI call, us (median / min over {steps - skip} steps)")
+    print(f"{'call':44s} {'numpy':>13s} {'kernel c':>13s}")
+    totals = {k: 0.0 for k in tables}
+    for j, (name, _) in enumerate(tables["numpy"]):
+        cells = []
+        for k, rows in tables.items():
+            x = rows[j][1][skip:]
+            totals[k] += float(np.median(x))
+            cells.append(f"{np.median(x):6.1f} / {x.min():5.1f}")
+        print(f"{name:44s} {cells[0]:>13s} {cells[1]:>13s}")
+    print(f"{'sum of the medians':44s} {totals['numpy']:13.1f} {totals['c']:13.1f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000)
@@ -327,6 +385,8 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, default=None,
                         help="folder with Vehicle.fmu and Pavement.fmu to compare with")
     parser.add_argument("--no-end-to-end", action="store_true")
+    parser.add_argument("--per-call", action="store_true",
+                        help="only the time of each FMI call of a step, numpy and kernel")
     parser.add_argument("--only", default=None, metavar="CASE[:EXCHANGE]",
                         help="run one case once (e.g. under callgrind: run two step counts "
                              "and take the difference of the instruction counts)")
@@ -364,6 +424,10 @@ def main() -> None:
         for label, paths in sets.items():
             cases[f"run_master {label}"] = (lambda how, paths=paths: _end_to_end(sc, paths))
             ways[f"run_master {label}"] = ("-",)
+    if args.per_call:
+        print_per_call(ours, sc, args.steps, h)
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
     if args.only is not None:
         name, _, how = args.only.partition(":")
         wall = cases[name](how or ways.get(name, ("lean",))[0])

@@ -221,3 +221,28 @@ def _unit_state(fmu):
         return state_from_bytes(bytes(fmu.serializeFMUstate(state)))["unit"]
     finally:
         fmu.freeFMUstate(state)
+
+
+def test_bench_per_call_times_every_call_of_the_exchange_in_order(fmu_paths, monkeypatch):
+    """benchmarks/bench_fmi_path.py --per-call: one column per FMI call of a step (2
+    doStep, then 3 get and 3 set in the exchange's order), positive finite times; a call
+    that does not return fmi2OK (e.g. a doStep at a wrong time) fails the benchmark."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_fmi_path.py"
+    spec = importlib.util.spec_from_file_location("bench_fmi_path", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    monkeypatch.delenv("VRCOSIM_KERNEL", raising=False)
+    sc = load_scenario(None, ["simulation.stop_time=0.01"])
+    paths = {"Vehicle": fmu_paths["Vehicle"], "Pavement": fmu_paths["Pavement"]}
+    cosim = bench.open_units(paths, sc, None)
+    rows = bench.per_call(cosim, 5, 1e-3)
+    names = [name.split(" (")[0] for name, _ in rows]
+    assert names == ["doStep vehicle", "doStep pavement", "get vehicle", "set pavement",
+                     "get pavement", "set vehicle", "get vehicle", "set pavement"]
+    for name, samples in rows:
+        assert samples.shape == (5,) and np.all(np.isfinite(samples)) and np.all(samples > 0), name
+    with pytest.raises(RuntimeError, match="doStep vehicle"):
+        bench.per_call(bench.open_units(paths, sc, None), 2, 2.5e-4)   # dt is 1 ms
