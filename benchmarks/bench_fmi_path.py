@@ -7,7 +7,8 @@ Default scenario, h = dt = 1 ms, measured in one process, blocks interleaved, mi
                     our FMUs' variables and dependencies (built here from our
                     modelDescriptions): fmpy -> pythonfmu -> pythonfmu's own get/set;
 * ``raw floor``  -- the floor's FMI calls alone, pre-bound, without the master's Python;
-* ``units``      -- the in-process units (model + unit layer, no FMI);
+* ``units``      -- the in-process units (model + unit layer, no FMI), numpy and kernel;
+* ``slaves``     -- our FMU classes in this process (adapter + unit + model, no FMI);
 * ``fmus``       -- the exchange through our FMUs, numpy and ``VRCOSIM_KERNEL=c``.
 
 Each FMU case runs two exchanges: ``lean`` (:class:`vrcosim.cosim.host.OrderedExchange`:
@@ -290,6 +291,7 @@ def _address(array) -> int:
 def model_in_process(scenario, steps: int, h: float) -> float:
     """The units computing every output group the lean exchange reads, as the FMUs do
     (a new output snapshot after each input change), with no adapter and no FMI."""
+    os.environ.pop("VRCOSIM_KERNEL", None)
     vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
 
     def run():
@@ -312,7 +314,13 @@ def model_in_process(scenario, steps: int, h: float) -> float:
     return time.perf_counter() - start
 
 
-def units_in_process(scenario, steps: int, h: float) -> float:
+def units_in_process(scenario, steps: int, h: float, kernel: str | None = None) -> float:
+    """The two units stepped and exchanged in this process (model + unit layer, no
+    adapter, no FMI), with numpy or (``kernel="c"``) the compiled kernels."""
+    if kernel is None:
+        os.environ.pop("VRCOSIM_KERNEL", None)
+    else:
+        os.environ["VRCOSIM_KERNEL"] = kernel
     vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
     exchange(vehicle, pavement)
     start = time.perf_counter()
@@ -410,16 +418,20 @@ def main() -> None:
     cases = {"floor": lambda how: steps_of(open_units(nothing_fmus(), sc), how, args.steps, h),
              "raw floor": lambda how: raw_calls(open_units(nothing_fmus(), sc), args.steps, h),
              "units (no FMI)": lambda how: units_in_process(sc, args.steps, h),
+             "units (no FMI) kernel c": lambda how: units_in_process(sc, args.steps, h, "c"),
              "model, FMU's groups": lambda how: model_in_process(sc, args.steps, h),
              "slaves (no FMI)": lambda how: slaves_in_process(open_units(ours, sc),
-                                                              args.steps, h)}
+                                                              args.steps, h),
+             "slaves (no FMI) kernel c": lambda how: slaves_in_process(
+                 open_units(ours, sc, "c"), args.steps, h)}
     for label, paths in sets.items():
         for kernel in (None, "c"):
             name = f"{label} {'numpy' if kernel is None else 'kernel c'}"
             cases[name] = (lambda how, paths=paths, kernel=kernel:
                            steps_of(open_units(paths, sc, kernel), how, args.steps, h))
     ways = {"floor": ("lean", "legacy"), "raw floor": ("lean",), "units (no FMI)": ("-",),
-            "model, FMU's groups": ("-",), "slaves (no FMI)": ("lean",)}
+            "units (no FMI) kernel c": ("-",), "model, FMU's groups": ("-",),
+            "slaves (no FMI)": ("lean",), "slaves (no FMI) kernel c": ("lean",)}
     if not args.no_end_to_end:
         for label, paths in sets.items():
             cases[f"run_master {label}"] = (lambda how, paths=paths: _end_to_end(sc, paths))
