@@ -295,16 +295,9 @@ def model_in_process(scenario, steps: int, h: float) -> float:
     vehicle, pavement = VehicleUnit(scenario.vehicle), PavementUnit(scenario.pavement)
 
     def run():
-        out_v = vehicle.outputs()
-        for name in ("x", "y", "vx"):
-            pavement.inputs[name][:] = out_v[name]
-        out_p = pavement.outputs()
-        vehicle.inputs["w"][:] = out_p["w"]
-        vehicle.inputs["wdot"][:] = out_p["wdot"]
-        out_p["w_probe"], out_p["eps1"]
-        out_v = vehicle.outputs()
-        pavement.inputs["F"][:] = out_v["F"]
-        out_v["z_b"], out_v["r"]
+        out_v, out_p = exchange(vehicle, pavement)
+        # and the groups the FMUs' recorded outputs add (lazy snapshots: order is free)
+        out_p["w_probe"], out_p["eps1"], out_v["z_b"], out_v["r"]
     run()
     start = time.perf_counter()
     for _ in range(steps):
