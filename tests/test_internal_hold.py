@@ -58,25 +58,15 @@ def test_start_is_the_default_and_a_bad_hold_is_refused():
 
 
 def test_units_with_midpoint_and_a_patch_reproduce_monolithic_bit_for_bit():
+    from drives import units_in_process
     from vrcosim.fmus.vehicle.model import VehicleParams
-    from vrcosim.fmus.vehicle.unit import VehicleUnit
-    from vrcosim.cosim.inprocess import exchange
     from vrcosim.apps.run import run_monolithic
-    from vrcosim.results import Recorder
-    from vrcosim.scenario import load_scenario
 
     vp = VehicleParams(B0=0.02)
     pp = PavementParams(internal_hold="midpoint", patch_length=0.25, patch_width=0.2)
-    vehicle, pavement = VehicleUnit(vp), PavementUnit(pp)
-    rec = Recorder(load_scenario("paper").system().columns(), 301)
-    for n in range(301):
-        out_v, out_p = exchange(vehicle, pavement)
-        rec.record(vehicle.time, {"vehicle": out_v, "pavement": out_p})
-        if n < 300:
-            vehicle.do_step(1e-3)
-            pavement.do_step(1e-3)
+    rows, _, _ = units_in_process(vp, pp, 300)
     mono = run_monolithic(vp, pp, 0.3)
-    np.testing.assert_array_equal(rec.data[:rec.rows], mono.data[:mono.rows])
+    np.testing.assert_array_equal(rows, mono.data[:mono.rows])
     start = run_monolithic(vp, pp.replace(internal_hold="start"), 0.3)
     assert not np.array_equal(start.data[:start.rows], mono.data[:mono.rows])
 

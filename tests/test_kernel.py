@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drives import drive_pavement
 from vrcosim.fmus import build, kernel
 from vrcosim.fmus.pavement.model import PavementParams
 from vrcosim.fmus.pavement.unit import PavementUnit
@@ -45,27 +46,12 @@ needs_kernel = pytest.mark.skipif(not _kernel_available(),
 
 
 def _drive(params: PavementParams, steps: int, n_loads: int = 4) -> dict[str, np.ndarray]:
-    """Step a PavementUnit under loads that move along x and vary in time (a prescribed
-    path, no vehicle); return the modal state and the outputs at every step."""
-    unit = PavementUnit.with_loads(n_loads)(params)
-    lanes = 10.0 + 1.8 * (np.arange(n_loads) % 2)
-    offsets = 4.0 * (np.arange(n_loads) // 2)
-    record = {name: [] for name in ("U", "V", "X", "w", "wdot", "eps1", "w_probe")}
-    for n in range(steps):
-        t = n * params.dt
-        unit.inputs["x"][:] = 100.0 + 20.0 * t + offsets
-        unit.inputs["y"][:] = lanes
-        unit.inputs["vx"][:] = 20.0
-        unit.inputs["F"][:] = 4e4 * (1.0 + 0.3 * np.sin(2 * np.pi * 4.3 * t + np.arange(n_loads)))
-        out = unit.outputs()
-        for name in ("w", "wdot", "eps1", "w_probe"):
-            record[name].append(np.atleast_1d(out[name]).copy())
-        unit.do_step(params.dt)
-        record["U"].append(unit.state.q.ravel().copy())
-        record["V"].append(unit.state.v.ravel().copy())
-        record["X"].append(unit.X.ravel().copy())
-    record["path"] = unit.kernel_path
-    return {k: (np.array(v) if k != "path" else v) for k, v in record.items()}
+    """The prescribed moving loads of :func:`drives.drive_pavement`: the modal state and
+    the outputs at every step, and the path the unit took."""
+    record = drive_pavement(params, steps, n_loads, ("w", "wdot", "eps1", "w_probe"),
+                            state=True)
+    record["path"] = record.pop("unit").kernel_path
+    return record
 
 
 #: a column whose reference never exceeds this is zero in exact arithmetic (the roll angle
@@ -171,28 +157,18 @@ def test_kernel_monolithic_agrees_with_numpy_coupled(monkeypatch, stop):
 @needs_kernel
 def test_kernel_units_in_process_equal_kernel_monolithic_bit_for_bit(monkeypatch):
     """The exchange over the in-process units at h = dt, kernel in both: bit for bit."""
+    from drives import units_in_process
     from vrcosim.apps.run import run_monolithic
-    from vrcosim.cosim.inprocess import exchange
     from vrcosim.fmus.vehicle.model import VehicleParams
-    from vrcosim.fmus.vehicle.unit import VehicleUnit
-    from vrcosim.results import Recorder
-    from vrcosim.scenario import load_scenario
 
     monkeypatch.setenv(kernel.ENV, "c")
     vp = VehicleParams(B0=0.02)
     pp = PavementParams(internal_hold="midpoint", patch_length=0.25, patch_width=0.2)
-    vehicle, pavement = VehicleUnit(vp), PavementUnit(pp)
+    rows, _, pavement = units_in_process(vp, pp, 300)
     assert pavement.kernel_path == "c"
-    rec = Recorder(load_scenario("paper").system().columns(), 301)
-    for n in range(301):
-        out_v, out_p = exchange(vehicle, pavement)
-        rec.record(vehicle.time, {"vehicle": out_v, "pavement": out_p})
-        if n < 300:
-            vehicle.do_step(1e-3)
-            pavement.do_step(1e-3)
     mono = run_monolithic(vp, pp, 0.3)
     assert mono.info["kernel"]["pavement"] == "c"
-    np.testing.assert_array_equal(rec.data[:rec.rows], mono.data[:mono.rows])
+    np.testing.assert_array_equal(rows, mono.data[:mono.rows])
 
 
 @needs_kernel

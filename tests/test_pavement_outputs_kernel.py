@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from drives import drive_pavement
 from vrcosim.fmus import kernel
 from vrcosim.fmus.kernel.pavement_outputs import PavementOutputsKernel
 from vrcosim.fmus.pavement.model import PavementModel, PavementParams
@@ -170,24 +171,7 @@ def test_wrong_arrays_are_refused_naming_the_argument():
 # ------------------------------------------------------------------ the unit
 def _drive(params: PavementParams, steps: int, n_loads: int) -> dict[str, np.ndarray]:
     """Step a PavementUnit under moving, varying loads; record every output each step."""
-    unit = PavementUnit.with_loads(n_loads)(params)
-    lanes = 10.0 + 1.8 * (np.arange(n_loads) % 2)
-    offsets = 4.0 * (np.arange(n_loads) // 2)
-    names = ("w", "wdot", "eps1", "eps2", "w_probe", "wdot_probe")
-    record = {name: [] for name in names}
-    for n in range(steps):
-        t = n * params.dt
-        unit.inputs["x"][:] = 100.0 + 20.0 * t + offsets
-        unit.inputs["y"][:] = lanes
-        unit.inputs["vx"][:] = 20.0
-        unit.inputs["F"][:] = 4e4 * (1.0 + 0.3 * np.sin(2 * np.pi * 4.3 * t + np.arange(n_loads)))
-        out = unit.outputs()
-        for name in names:
-            record[name].append(np.atleast_1d(out[name]).copy())
-        unit.do_step(params.dt)
-    result = {k: np.array(v) for k, v in record.items()}
-    result["unit"] = unit
-    return result
+    return drive_pavement(params, steps, n_loads)
 
 
 @pytest.mark.parametrize("config, n_loads", [({}, 4), ({"NM": 20, "NN": 20}, 6),

@@ -254,26 +254,17 @@ def test_off_plate_message_is_numpy_s(monkeypatch, case):
 def test_kernel_units_in_process_equal_fused_monolithic_bit_for_bit(monkeypatch):
     """The exchange over in-process units at h = dt, vehicle and pavement kernels, iso8608
     with static loads and liftoff: bit for bit the fused monolithic step."""
+    from drives import units_in_process
     from vrcosim.apps.run import run_monolithic
-    from vrcosim.cosim.inprocess import exchange
-    from vrcosim.fmus.pavement.unit import PavementUnit
-    from vrcosim.results import Recorder
 
     monkeypatch.setenv(kernel.ENV, "c")
     vp = VehicleParams(roughness="iso8608", road_class="E", static_load=True, tire_liftoff=True)
     pp = PavementParams(internal_hold="midpoint")
-    vehicle, pavement = VehicleUnit(vp), PavementUnit(pp)
+    rows, vehicle, pavement = units_in_process(vp, pp, 300)
     assert vehicle.kernel_path == pavement.kernel_path == "c"
-    rec = Recorder(vrcosim.load_scenario("paper").system().columns(), 301)
-    for n in range(301):
-        out_v, out_p = exchange(vehicle, pavement)
-        rec.record(vehicle.time, {"vehicle": out_v, "pavement": out_p})
-        if n < 300:
-            vehicle.do_step(1e-3)
-            pavement.do_step(1e-3)
     mono = run_monolithic(vp, pp, 0.3)
     assert mono.info["kernel"]["fused"] is True
-    np.testing.assert_array_equal(rec.data[:rec.rows], mono.data[:mono.rows])
+    np.testing.assert_array_equal(rows, mono.data[:mono.rows])
 
 
 @needs_kernel
