@@ -147,6 +147,10 @@ class Unit:
         k = steps_in(step, self.dt)
         self.check_inputs()
         self.check_before_step()
+        self._steps(k)
+
+    def _steps(self, k: int) -> None:
+        """``k`` internal steps, inputs held (a unit may take them in one call)."""
         for _ in range(k):
             self._step_once()
 

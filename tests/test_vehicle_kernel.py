@@ -114,6 +114,38 @@ def test_vehicle_kernel_state_round_trip_continues_identically(monkeypatch):
     np.testing.assert_array_equal(unit.outputs()["F"], first[1])
 
 
+@needs_kernel
+@pytest.mark.parametrize("name", ["three-axles-iso8608", "liftoff-static"])
+def test_a_communication_step_of_k_internal_steps_is_one_call_and_the_same(monkeypatch, name):
+    """do_step(10 dt) takes steps 2..10 in one C call (veh_steps): bit for bit ten
+    do_step(dt) with the same held inputs, and within TOLERANCE of numpy's ten steps."""
+    params = VehicleParams(**CONFIGURATIONS[name])
+    units = {}
+    for path in ("c", "c-single", "numpy"):
+        monkeypatch.setenv(kernel.ENV, path.split("-")[0])
+        units[path] = VehicleUnit(params)
+    calls, history = [], {"c": [], "numpy": []}
+    block = units["c"].kernel.steps
+    monkeypatch.setattr(units["c"].kernel, "steps", lambda *a: (calls.append(a[0]), block(*a)))
+    for m in range(30):
+        for unit in units.values():
+            unit.inputs["w"][:] = 2e-3 * np.sin(0.7 * m + np.arange(unit.p.n_wheels))
+            unit.inputs["wdot"][:] = 4e-2 * np.cos(0.7 * m + np.arange(unit.p.n_wheels))
+        units["c"].do_step(10 * params.dt)
+        units["numpy"].do_step(10 * params.dt)
+        for _ in range(10):
+            units["c-single"].do_step(params.dt)
+        for path in history:
+            history[path].append(np.concatenate([units[path].state.q, units[path].state.v]))
+    assert calls == [9] * 30
+    block_state, single = units["c"].get_state(), units["c-single"].get_state()
+    for key in ("q", "v", "a_prev"):
+        np.testing.assert_array_equal(block_state[key], single[key])
+    assert block_state["steps"] == single["steps"] == 300 and units["c"].n == 300
+    np.testing.assert_array_equal(units["c"].outputs()["F"], units["c-single"].outputs()["F"])
+    assert _relative_difference(np.array(history["numpy"]), np.array(history["c"])) <= TOLERANCE
+
+
 def test_vehicle_kernel_is_off_by_default(monkeypatch):
     monkeypatch.delenv(kernel.ENV, raising=False)
     unit = VehicleUnit(VehicleParams())

@@ -114,6 +114,19 @@ class VehicleUnit(Unit):
         self.state = self.zhai.advance(self.state, a)
         self.n += 1
 
+    def _steps(self, k: int) -> None:
+        """With the kernel, steps 2..k in one C call (veh_steps, in place on the block the
+        first step wrote; the same operations as k calls of veh_step)."""
+        if self.kernel is None or k == 1:
+            super()._steps(k)
+            return
+        self._step_once_kernel()
+        s = self.state
+        self.kernel.steps(k - 1, self.n, s.q, s.v, s.a_prev, self.inputs["w"],
+                          self.inputs["wdot"])
+        self.state = SecondOrderState(s.q, s.v, s.a_prev, s.n + k - 1)
+        self.n += k - 1
+
     def _step_once_kernel(self) -> None:
         """:meth:`_step_once` in C (the same step to rounding, fmus/kernel/vehicle.py)."""
         s = self.state
