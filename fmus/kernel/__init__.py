@@ -5,11 +5,11 @@
 vehicle, and ``coupled_kernel.c`` is the fused monolithic step (both units and their
 exchange in one call, :mod:`fmus.kernel.coupled_kernel`). The pure-numpy models
 (:mod:`fmus.pavement.model`, :mod:`fmus.vehicle.model`) are the reference definition and
-the default. The kernel is **opt-in**: ``VRCOSIM_KERNEL=c`` in the environment of the process
+the default. The kernels are **opt-in**: ``VRCOSIM_KERNEL=c`` in the environment of the process
 that steps the unit (the orchestrator for in-process units and the monolithic solver; the
-FMU's process, which inherits it, for Pavement.fmu). ``VRCOSIM_KERNEL`` unset or
+FMU's process, which inherits it, for the FMUs). ``VRCOSIM_KERNEL`` unset or
 ``numpy`` keeps numpy, whose results are bit for bit those of the project without a
-kernel. The kernel's matrix products are register-blocked loops, and for those of at
+kernel. The pavement kernel's matrix products are register-blocked loops, and for those of at
 least :data:`BLAS_MIN` multiply-adds numpy's own OpenBLAS dgemm (found at set-up,
 :func:`find_blas`; ``$VRCOSIM_KERNEL_BLAS=auto|off|on``), and it takes the two-sided
 products of the "full" projection in the cheaper order, so its results agree with numpy
