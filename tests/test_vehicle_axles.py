@@ -314,20 +314,34 @@ def test_fmu_start_value_rule_for_aliases_and_the_built_axle_count():
 
 # --------------------------------------------------- default bit-identical
 ORIGINAL = "e04cc35"
-RUN = """
+#: the same run in each code's own API: the original had the top-level packages
+#: ``orchestrator`` and ``fmus``; today's is ``vrcosim``. Each script records which code
+#: it imported, so that a copy that silently imports the installed package is caught.
+RUN = {"old": """
 import sys, numpy as np
+import orchestrator
+from orchestrator.scenario import load_scenario
+from orchestrator.runner import simulate
+rec = simulate(load_scenario(None, [f"simulation.master={sys.argv[1]}"] + sys.argv[3:]))
+np.save(sys.argv[2], rec.data[:rec.rows])
+open(sys.argv[2] + ".txt", "w").write("\\n".join([orchestrator.__file__, *rec.columns]))
+""", "new": """
+import sys, numpy as np
+import vrcosim
 from vrcosim.scenario import load_scenario
 from vrcosim.apps.run import simulate
-rec = simulate(load_scenario(None, [f"simulation.master={sys.argv[1]}"]))
+rec = simulate(load_scenario(None, [f"simulation.master={sys.argv[1]}"] + sys.argv[3:]))
 np.save(sys.argv[2], rec.data[:rec.rows])
-open(sys.argv[2] + ".txt", "w").write("\\n".join(rec.columns))
-"""
+open(sys.argv[2] + ".txt", "w").write("\\n".join([vrcosim.__file__, *rec.columns]))
+"""}
 
 
 @pytest.mark.slow
 def test_default_scenario_is_bit_identical_to_the_original_code(tmp_path):
-    """The chapter's scenario, 20 s, every column, monolithic and jacobi, against the code
-    at commit e04cc35 (before n axles) run from a temporary copy."""
+    """The chapter's scenario, 20 s, monolithic and jacobi, against the code at commit
+    e04cc35 (before n axles) run from a temporary copy: every column the original
+    recorded, bit for bit, with ``pavement.beta5 = 0`` in both (MODEL.md: the strain-sign
+    fix moves the default by rounding otherwise; the strains are columns only today)."""
     root = Path(__file__).resolve().parents[1]
     old = tmp_path / "original"
     old.mkdir()
@@ -335,23 +349,31 @@ def test_default_scenario_is_bit_identical_to_the_original_code(tmp_path):
     if archive.returncode != 0:
         pytest.skip(f"commit {ORIGINAL} is not available: {archive.stderr.decode()[:200]}")
     subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True)
-    script = tmp_path / "run.py"
-    script.write_text(RUN)
     env_cache = {"VRCOSIM_FMU_CACHE": str(tmp_path / "cache")}
     import os
 
     for master in ("monolithic", "jacobi"):
         out = {}
         for tag, code in (("old", old), ("new", root)):
+            script = tmp_path / f"run_{tag}.py"
+            script.write_text(RUN[tag])
             target = tmp_path / f"{tag}-{master}.npy"
             env = {**os.environ, **env_cache, "PYTHONPATH": str(code)}
-            proc = subprocess.run([sys.executable, str(script), master, str(target)], cwd=code,
-                                  env=env, capture_output=True, text=True, timeout=900)
+            env.pop("VRCOSIM_KERNEL", None)
+            proc = subprocess.run([sys.executable, str(script), master, str(target),
+                                   "pavement.beta5=0"], cwd=code, env=env,
+                                  capture_output=True, text=True, timeout=900)
             assert proc.returncode == 0, proc.stderr[-2000:]
-            out[tag] = (np.load(target), Path(str(target) + ".txt").read_text())
-        assert out["old"][1] == out["new"][1], master
-        assert out["new"][0].shape == (20001, 39)
-        np.testing.assert_array_equal(out["new"][0], out["old"][0], err_msg=master)
+            origin, *columns = Path(str(target) + ".txt").read_text().splitlines()
+            out[tag] = (np.load(target), columns, Path(origin).resolve())
+        assert out["old"][2].is_relative_to(old.resolve()), out["old"][2]   # the copy ran
+        assert not out["new"][2].is_relative_to(old.resolve()), out["new"][2]
+        old_data, old_columns, _ = out["old"]
+        new_data, new_columns, _ = out["new"]
+        assert old_data.shape == (20001, 39) and len(old_columns) == 39
+        assert set(old_columns) <= set(new_columns), set(old_columns) - set(new_columns)
+        same = new_data[:, [new_columns.index(c) for c in old_columns]]
+        np.testing.assert_array_equal(same, old_data, err_msg=master)
 
 
 # ------------------------------------------------------------------ presets
