@@ -283,30 +283,30 @@ static void unfold_reversed(double *restrict row, const double *restrict odd, lo
 
 /* out (G, C) = S (G, M) @ c (M, C), S grid-major (synth_left). The even part is written
  * straight into the first hh rows of out, then folded with the odd part. */
+/* one parity of sym_synth_left: out (hh, C) = mat (hh, M) @ the rows idx of c (., C),
+ * read in place when idx is evenly strided, else gathered */
+static void synth_left_part(const pav_model *md, const double *mat, long M, const long *idx,
+                            const double *c, double *out, long hh, long C, double *gather)
+{
+    const long s = stride_of(idx, M);
+    if (M == 0) {
+        for (long i = 0; i < hh * C; ++i) out[i] = 0.0;
+    } else if (s) {
+        pav_matmul(md, mat, M, c + idx[0] * C, s * C, out, C, hh, M, C);
+    } else {
+        for (long i = 0; i < M; ++i)
+            for (long j = 0; j < C; ++j) gather[i * C + j] = c[idx[i] * C + j];
+        matmul(md, mat, gather, out, hh, M, C);
+    }
+}
+
 static void sym_synth_left(const pav_model *md, const struct sym_op *op, long G,
                            const double *c, double *out, long C, double *work)
 {
     const long hh = (G + 1) / 2, half = G / 2;
-    const long sp = stride_of(op->idx_p, op->Mp), sm = stride_of(op->idx_m, op->Mm);
     double *o = work, *gather = o + hh * C;
-    if (op->Mp == 0) {
-        for (long i = 0; i < hh * C; ++i) out[i] = 0.0;
-    } else if (sp) {
-        pav_matmul(md, op->p, op->Mp, c + op->idx_p[0] * C, sp * C, out, C, hh, op->Mp, C);
-    } else {
-        for (long i = 0; i < op->Mp; ++i)
-            for (long j = 0; j < C; ++j) gather[i * C + j] = c[op->idx_p[i] * C + j];
-        matmul(md, op->p, gather, out, hh, op->Mp, C);
-    }
-    if (op->Mm == 0) {
-        for (long i = 0; i < hh * C; ++i) o[i] = 0.0;
-    } else if (sm) {
-        pav_matmul(md, op->m, op->Mm, c + op->idx_m[0] * C, sm * C, o, C, hh, op->Mm, C);
-    } else {
-        for (long i = 0; i < op->Mm; ++i)
-            for (long j = 0; j < C; ++j) gather[i * C + j] = c[op->idx_m[i] * C + j];
-        matmul(md, op->m, gather, o, hh, op->Mm, C);
-    }
+    synth_left_part(md, op->p, op->Mp, op->idx_p, c, out, hh, C, gather);
+    synth_left_part(md, op->m, op->Mm, op->idx_m, c, o, hh, C, gather);
     for (long r = 0; r < half; ++r) unfold(out + r * C, out + (G - 1 - r) * C, o + r * C, C);
     if (hh > half) unfold_top(out + half * C, o + half * C, C);
 }
@@ -334,12 +334,26 @@ static void sym_synth_right(const pav_model *md, const struct sym_op *op, long G
     for (long i = 0; i < C; ++i) unfold_reversed(out + i * G, o + i * hh, G);
 }
 
+/* one parity of sym_proj_left: the rows idx of out (., C) = mat (M, hh) @ f (hh, C),
+ * written in place when idx is evenly strided, else through r (M, C) */
+static void proj_left_part(const pav_model *md, const double *mat, long M, const long *idx,
+                           const double *f, double *out, long hh, long C, double *r)
+{
+    const long s = stride_of(idx, M);
+    if (s) {
+        if (M) pav_matmul(md, mat, hh, f, C, out + idx[0] * C, s * C, M, hh, C);
+    } else {
+        matmul(md, mat, f, r, M, hh, C);
+        for (long i = 0; i < M; ++i)
+            for (long j = 0; j < C; ++j) out[idx[i] * C + j] = r[i * C + j];
+    }
+}
+
 /* out (M, C) = P (M, G) @ F (G, C), P mode-major (proj_left) */
 static void sym_proj_left(const pav_model *md, const struct sym_op *op, long G,
                           const double *F, double *out, long C, double *work)
 {
     const long hh = (G + 1) / 2, half = G / 2;
-    const long sp = stride_of(op->idx_p, op->Mp), sm = stride_of(op->idx_m, op->Mm);
     double *fp = work, *fm = fp + hh * C, *rp = fm + hh * C, *rm = rp + op->Mp * C;
     for (long r = 0; r < half; ++r) fold(F + r * C, F + (G - 1 - r) * C, fp + r * C, fm + r * C, C);
     if (hh > half)   /* the middle row of an odd grid: b = 0 */
@@ -347,20 +361,8 @@ static void sym_proj_left(const pav_model *md, const struct sym_op *op, long G,
             fp[half * C + j] = F[half * C + j] + 0.0;
             fm[half * C + j] = F[half * C + j] - 0.0;
         }
-    if (sp) {
-        if (op->Mp) pav_matmul(md, op->p, hh, fp, C, out + op->idx_p[0] * C, sp * C, op->Mp, hh, C);
-    } else {
-        matmul(md, op->p, fp, rp, op->Mp, hh, C);
-        for (long i = 0; i < op->Mp; ++i)
-            for (long j = 0; j < C; ++j) out[op->idx_p[i] * C + j] = rp[i * C + j];
-    }
-    if (sm) {
-        if (op->Mm) pav_matmul(md, op->m, hh, fm, C, out + op->idx_m[0] * C, sm * C, op->Mm, hh, C);
-    } else {
-        matmul(md, op->m, fm, rm, op->Mm, hh, C);
-        for (long i = 0; i < op->Mm; ++i)
-            for (long j = 0; j < C; ++j) out[op->idx_m[i] * C + j] = rm[i * C + j];
-    }
+    proj_left_part(md, op->p, op->Mp, op->idx_p, fp, out, hh, C, rp);
+    proj_left_part(md, op->m, op->Mm, op->idx_m, fm, out, hh, C, rm);
 }
 
 /* out (R, M) = H (R, G) @ Q (G, M), Q grid-major (proj_right) */
