@@ -1,5 +1,6 @@
-"""Shared test drivers: a pavement under prescribed moving loads, and the two units
-exchanged in-process step by step (imported by the tests, not collected)."""
+"""Shared test helpers (imported by the tests, not collected): a pavement under
+prescribed moving loads, the two units exchanged in-process step by step, and the kernel
+module put back to "nothing loaded yet" with no prebuilt library."""
 from __future__ import annotations
 
 import numpy as np
@@ -61,3 +62,15 @@ def units_in_process(vehicle_params, pavement_params, steps: int, h: float = 1e-
             vehicle.do_step(h)
             pavement.do_step(h)
     return rec.data[:rec.rows], vehicle, pavement
+
+
+def reset_kernel_module(monkeypatch, tmp_path) -> None:
+    """Make :mod:`vrcosim.fmus.kernel` load (or compile) its library anew, with no
+    prebuilt copy, into a compile cache under ``tmp_path``, and warn again."""
+    from vrcosim.fmus import kernel
+
+    monkeypatch.setattr(kernel, "_LIBRARY", None)
+    monkeypatch.setattr(kernel, "_LIBRARY_VARIANT", None)
+    monkeypatch.setattr(kernel, "_WARNED", False)
+    monkeypatch.setattr(kernel, "prebuilt_path", lambda isa: tmp_path / f"absent-{isa}.so")
+    monkeypatch.setenv("VRCOSIM_FMU_CACHE", str(tmp_path / "cache"))

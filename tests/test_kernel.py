@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drives import drive_pavement
+from drives import drive_pavement, reset_kernel_module
 from vrcosim.fmus import build, kernel
 from vrcosim.fmus.pavement.model import PavementParams
 from vrcosim.fmus.pavement.unit import PavementUnit
@@ -187,16 +187,8 @@ def test_kernel_state_round_trip_continues_identically(monkeypatch):
     np.testing.assert_array_equal(unit.X, first[1])
 
 
-def _reset_kernel_module(monkeypatch, tmp_path):
-    monkeypatch.setattr(kernel, "_LIBRARY", None)
-    monkeypatch.setattr(kernel, "_LIBRARY_VARIANT", None)
-    monkeypatch.setattr(kernel, "_WARNED", False)
-    monkeypatch.setattr(kernel, "prebuilt_path", lambda isa: tmp_path / f"absent-{isa}.so")
-    monkeypatch.setenv("VRCOSIM_FMU_CACHE", str(tmp_path / "cache"))
-
-
 def test_no_compiler_falls_back_to_numpy_with_one_warning(monkeypatch, tmp_path):
-    _reset_kernel_module(monkeypatch, tmp_path)
+    reset_kernel_module(monkeypatch, tmp_path)
     monkeypatch.setattr(build, "_find_compiler", lambda: None)
     monkeypatch.setenv(kernel.ENV, "c")
     with warnings.catch_warnings(record=True) as caught:
@@ -215,7 +207,7 @@ def test_no_compiler_falls_back_to_numpy_with_one_warning(monkeypatch, tmp_path)
 
 
 def test_an_unknown_kernel_name_warns_naming_the_variable_and_uses_numpy(monkeypatch, tmp_path):
-    _reset_kernel_module(monkeypatch, tmp_path)
+    reset_kernel_module(monkeypatch, tmp_path)
     monkeypatch.setenv(kernel.ENV, "fortran")
     with pytest.warns(RuntimeWarning, match=r"VRCOSIM_KERNEL.*'fortran'"):
         unit = PavementUnit(PavementParams())
@@ -244,7 +236,7 @@ def test_the_report_names_the_last_choice_with_the_library_still_loaded(monkeypa
 
 @needs_kernel
 def test_compiled_on_demand_into_the_cache_keyed_by_source(monkeypatch, tmp_path):
-    _reset_kernel_module(monkeypatch, tmp_path)
+    reset_kernel_module(monkeypatch, tmp_path)
     path, status = kernel.compile_library()
     assert path is not None and path.parent == tmp_path / "cache" / "kernel", status
     again, status_again = kernel.compile_library()

@@ -153,11 +153,9 @@ def test_vehicle_kernel_is_off_by_default(monkeypatch):
 
 
 def test_no_compiler_falls_back_to_numpy_with_one_warning(monkeypatch, tmp_path):
-    monkeypatch.setattr(kernel, "_LIBRARY", None)
-    monkeypatch.setattr(kernel, "_LIBRARY_VARIANT", None)
-    monkeypatch.setattr(kernel, "_WARNED", False)
-    monkeypatch.setattr(kernel, "prebuilt_path", lambda isa: tmp_path / f"absent-{isa}.so")
-    monkeypatch.setenv("VRCOSIM_FMU_CACHE", str(tmp_path / "cache"))
+    from drives import reset_kernel_module
+
+    reset_kernel_module(monkeypatch, tmp_path)
     monkeypatch.setattr(build, "_find_compiler", lambda: None)
     monkeypatch.setenv(kernel.ENV, "c")
     with warnings.catch_warnings(record=True) as caught:
