@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import t as student_t
 
 from vrcosim.analysis.metrics import METRIC_UNITS
 from vrcosim.atomic import atomic_write
@@ -98,6 +97,10 @@ def _stats(values: list[float]) -> dict:
     if n == 1:
         return {"mean": mean, "std": None, "ci95_low": None, "ci95_high": None}
     std = float(x.std(ddof=1))
+    # scipy.stats takes ~0.9 s to import: every sweep process and Dask worker loads this
+    # module, only the statistics of replicates need the t quantile
+    from scipy.stats import t as student_t
+
     half = float(student_t.ppf(0.975, n - 1)) * std / math.sqrt(n)
     return {"mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half}
 
