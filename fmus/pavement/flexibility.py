@@ -139,6 +139,14 @@ class FullFlexibility:
         scale = scale / self.a
         return prim.imag * scale, first.imag * scale, second.imag * scale
 
+    def _line_at(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_line` at the offsets ``u``, evaluated once per distinct value: a vehicle's
+        left and right wheels share their ``x``, so most offsets repeat (a 2-axle truck's
+        16 are 3 values). The same elementwise operations on the same values: the results
+        are those of ``_line(u)`` bit for bit."""
+        values, where = np.unique(u, return_inverse=True)
+        return tuple(v[where.reshape(u.shape)] for v in self._line(values))
+
     def _evaluate(self, x: np.ndarray, y: np.ndarray, images: bool) -> Influence:
         n = len(x)
         xi, xj = x[:, None], x[None, :]
@@ -152,10 +160,10 @@ class FullFlexibility:
             shifts = np.zeros(1)
         # direct terms u = xi - xj - 2kL (sign +1), reflected u = xi + xj - 2kL (sign -1)
         direct = (xi - xj)[..., None] - shifts
-        W_d, W1_d, W2_d = (v.sum(axis=2) for v in self._line(direct))
+        W_d, W1_d, W2_d = (v.sum(axis=2) for v in self._line_at(direct))
         if images:
             mirror = (xi + xj)[..., None] - shifts
-            W_r, W1_r, W2_r = (v.sum(axis=2) for v in self._line(mirror))
+            W_r, W1_r, W2_r = (v.sum(axis=2) for v in self._line_at(mirror))
             W, W1_i, W1_j, W2 = W_d - W_r, W1_d - W1_r, -W1_d - W1_r, W2_d - W2_r
         else:
             W, W1_i, W1_j, W2 = W_d, W1_d, -W1_d, W2_d
@@ -299,14 +307,18 @@ class ViscousExtra:
         cos_i = np.cos(np.outer(y, self.gamma)) * self.gamma
         sin_j = sin_i * self.patch_y
         g2 = self.gamma ** 2
+        along: dict = {}     # (x_j, v_j) -> W0, W1, W2: a left and a right wheel share them
         for j in range(n):
             if abs(v[j]) < V_MIN:
                 continue
-            dh = self._weighted_delta_h(float(v[j]))                      # (N_n, N_k)
-            phase = np.exp(-1j * np.outer(self.k, u[:, j]))               # (N_k, n)
-            W0 = (dh @ phase).real                                        # (N_n, n_i)
-            W1 = (dh @ (-1j * self.k[:, None] * phase)).real
-            W2 = (dh @ (-(self.k[:, None] ** 2) * phase)).real
+            key = (float(x[j]), float(v[j]))
+            if key not in along:
+                dh = self._weighted_delta_h(float(v[j]))                  # (N_n, N_k)
+                phase = np.exp(-1j * np.outer(self.k, u[:, j]))           # (N_k, n)
+                along[key] = ((dh @ phase).real,                          # (N_n, n_i)
+                              (dh @ (-1j * self.k[:, None] * phase)).real,
+                              (dh @ (-(self.k[:, None] ** 2) * phase)).real)
+            W0, W1, W2 = along[key]
             across = (2.0 / self.B) * sin_i * sin_j[j]                    # (n_i, N_n)
             slope = (2.0 / self.B) * cos_i * sin_j[j]
             fields["w"][:, j] = (across * W0.T).sum(axis=1)
