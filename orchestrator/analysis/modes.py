@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import block_diag, eigh
 
 __all__ = ["vehicle_frequencies", "vehicle_mode_labels", "pavement_frequencies",
            "coupled_omega_max", "stability_limit", "modes_report"]
@@ -27,6 +26,8 @@ def vehicle_frequencies(vehicle) -> np.ndarray:
 
     ``vehicle``: a :class:`~vrcosim.fmus.linear.VehicleLinear` (its ``stiffness`` and
     ``mass``)."""
+    from scipy.linalg import eigh     # the generalized problem; scipy.linalg: 0.2 s to import
+
     stiffness = vehicle.stiffness
     stiffness = 0.5 * (stiffness + stiffness.T)
     omega2 = eigh(stiffness, vehicle.mass, eigvals_only=True)
@@ -43,6 +44,8 @@ def vehicle_mode_labels(vehicle) -> list[str]:
     phase`` or ``anti-phase`` when the other wheel of its axle moves as much (at least a
     third of the energy each), ``left``/``right`` otherwise.
     """
+    from scipy.linalg import eigh     # the generalized problem; scipy.linalg: 0.2 s to import
+
     stiffness = vehicle.stiffness
     if vehicle.planar:
         return _planar_mode_labels(vehicle, stiffness)
@@ -72,6 +75,8 @@ def _planar_mode_labels(vehicle, stiffness: np.ndarray) -> list[str]:
     """Labels of a planar or articulated vehicle's modes: the DOF with the largest share
     ``phi_i (M phi)_i`` of the kinetic energy (body: bounce, pitch; articulated: bounce,
     tractor pitch, trailer pitch; else ``axle a wheel hop``)."""
+    from scipy.linalg import eigh     # the generalized problem; scipy.linalg: 0.2 s to import
+
     mass = vehicle.mass
     _, shapes = eigh(0.5 * (stiffness + stiffness.T), mass)
     nb = vehicle.n_body
@@ -92,6 +97,17 @@ def pavement_frequencies(plate) -> np.ndarray:
     """Return the plate's linear modal frequencies, Hz, ascending (flattened);
     ``plate``: a :class:`~vrcosim.fmus.linear.PlateLinear`."""
     return np.sort(plate.frequencies.ravel())
+
+
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    """The square ``blocks`` on the diagonal of one matrix (zeros elsewhere)."""
+    size = sum(len(b) for b in blocks)
+    out = np.zeros((size, size))
+    at = 0
+    for block in blocks:
+        out[at:at + len(block), at:at + len(block)] = block
+        at += len(block)
+    return out
 
 
 def coupled_omega_max(system) -> float:
@@ -120,7 +136,7 @@ def coupled_omega_max(system) -> float:
         k_ts.append(c.k_t)
         wheels.append(offset + 3 + np.flatnonzero(c.inside))
         offset += len(c.vehicle.mass_diagonal)
-    k_v = blocks[0] if len(blocks) == 1 else block_diag(*blocks)
+    k_v = _block_diagonal(blocks)
     m_v = np.concatenate(masses)
     phi, k_t, wheels = np.vstack(phis), np.concatenate(k_ts), np.concatenate(wheels)
     n_v, n_p = len(m_v), len(plate.k_linear)
@@ -132,7 +148,7 @@ def coupled_omega_max(system) -> float:
         mass = np.concatenate([m_v, np.full(n_p, plate.modal_mass)])
         scale = 1.0 / np.sqrt(mass)
         sym = stiffness * scale[:, None] * scale[None, :]
-        lam = eigh(sym, eigvals_only=True)[-1]
+        lam = np.linalg.eigvalsh(sym)[-1]
         return math.sqrt(max(lam, 0.0))
     lam = _largest_eigenvalue(k_v, m_v, plate.k_linear, plate.modal_mass, phi, k_t, wheels)
     return math.sqrt(max(lam, 0.0))
@@ -228,7 +244,7 @@ def _coupled_omega_max_general(system) -> float:
         phis.append(c.shapes)
         k_ts.append(c.k_t)
         couplings.append(-(chol_inv @ c.vehicle.wheel_map[:, c.inside]) * c.k_t[None, :])
-    a = block_diag(*blocks)
+    a = _block_diagonal(blocks)
     n_v = a.shape[0]
     w = np.zeros((n_v, sum(len(k) for k in k_ts)))
     row = col = 0
@@ -243,6 +259,6 @@ def _coupled_omega_max_general(system) -> float:
     if n_v + n_p <= DENSE_LIMIT:
         k_pp = np.diag(d) + f.T @ (k_t[:, None] * f)
         sym = np.block([[a, w @ f], [(w @ f).T, k_pp]])
-        lam = eigh(0.5 * (sym + sym.T), eigvals_only=True)[-1]
+        lam = np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1]
         return math.sqrt(max(lam, 0.0))
     return math.sqrt(max(_largest_eigenvalue_normalised(a, w, d, f, k_t), 0.0))
