@@ -219,6 +219,10 @@ def test_second_sweep_is_kept_out_by_the_lock(tmp_path, client, capsys):
 
 
 # ----------------------------------------------------------------------- SIGKILL + resume
+# slow (15 s: a sweep process and its cluster, then the resume on another): the quick suite
+# resumes an interrupted sweep in tests/faults/test_sweep_faults.py (SIGTERM: the finished
+# runs reused, the rest computed); this one adds that a SIGKILL loses only runs in flight
+@pytest.mark.slow
 def test_sigkilled_sweep_resumes_losing_only_runs_in_flight(tmp_path):
     f = write(tmp_path / "kill.toml", """
 [sweep]
