@@ -175,6 +175,7 @@ def test_the_build_command_names_a_unit_it_cannot_build(tmp_path, monkeypatch, c
 
     copy = tmp_path / "native"
     shutil.copytree(native_build.HERE, copy, ignore=shutil.ignore_patterns("pavement_unit.*"))
+    monkeypatch.setenv("VRCOSIM_MINGW_CC", "off")    # linux64: the message is what is checked
     monkeypatch.setattr(native_build, "HERE", copy)
     monkeypatch.setattr(native_build, "INCLUDE", copy / "include")
     status = native_build.main_build_native(str(tmp_path / "out"), 2)
