@@ -52,7 +52,6 @@ __dir__
 _non_finite_child  # run as `python -c "...; _non_finite_child()"` by check-fmu (apps/check.py)
 _.teardown  # Dask WorkerPlugin hook (apps/sweep/engine.py)
 pytestmark  # pytest module marks
-pytest_collection_modifyitems  # pytest hook (tests/conftest.py: the longest files first)
 libcosim  # a fixture requested for its effect (tests/test_ssp.py: skips without libcosim)
 
 # public fields and methods of result objects (users read them)

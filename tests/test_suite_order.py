@@ -1,5 +1,5 @@
-"""The quick suite's order (tests/suite_order.py): the longest files first."""
-from suite_order import LONGEST_FIRST, TESTS
+"""The quick suite's order (tests/conftest.py): the longest files first."""
+from conftest import LONGEST_FIRST, TESTS
 
 
 def test_the_longest_files_named_first_exist():
