@@ -18,31 +18,6 @@ if os.environ.get("PYTEST_XDIST_WORKER") and signal.getsignal(signal.SIGINT) == 
 
 
 REPO = Path(__file__).resolve().parents[1]
-TESTS = Path(__file__).resolve().parent
-
-#: the files that take longest (test seconds summed over both workers, quick suite on an
-#: idle 2-core machine, 2026-12-21: 45, 25, 18, 16, 14, 14, 14, 13, 12, 11, 11, 10), run
-#: first: pytest-xdist (--dist loadfile) hands out whole files in collection order, so the
-#: long ones first and the many short ones last let both workers finish together
-LONGEST_FIRST = ("test_matrix.py", "test_native_win64.py", "test_report.py",
-                 "faults/test_signals.py", "faults/test_sweep_faults.py", "test_sweep.py",
-                 "test_fmi3.py", "test_planar_kernel.py", "test_native_build.py",
-                 "test_native_pavement.py", "test_sweep_db.py", "test_fmu_isolation.py")
-
-
-def pytest_collection_modifyitems(config, items):
-    """Run :data:`LONGEST_FIRST` first, in that order; every other file after them in its
-    own order (a stable sort: each file's tests keep theirs)."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-
-    def order(item) -> int:
-        try:
-            name = Path(str(item.fspath)).resolve().relative_to(TESTS).as_posix()
-        except ValueError:
-            return len(rank)
-        return rank.get(name, len(rank))
-
-    items.sort(key=order)
 #: folders of the repository that Python, pytest, linters and pip write by themselves
 _TOOL_FOLDERS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache", ".mypy_cache"}
 
