@@ -183,9 +183,10 @@ def _pairs(cell: dict) -> Iterator[tuple]:
             yield (a, cell[a], b, cell[b])
 
 
-def pairwise(universe: list[dict] | None = None) -> list[dict]:
+def pairwise(universe: list[dict] | None = None, first: list[dict] = ()) -> list[dict]:
     """A subset of ``universe`` (default :func:`cells`) that holds every pair of values
-    (of any two axes) that a cell of ``universe`` holds.
+    (of any two axes) that a cell of ``universe`` holds, and the cells ``first`` (taken
+    before the greedy choice below: the pairs and runs they hold need no other cell).
 
     Greedy on the runs it costs: each step takes the cell with the most pairs not yet held
     per (estimated, :data:`COST`) cost of the runs it adds (itself and its :func:`twins`
@@ -201,6 +202,12 @@ def pairwise(universe: list[dict] | None = None) -> list[dict]:
     wanted = set().union(*pairs)
     runs: set = set()
     chosen: list[int] = []
+    keys = [_key(cell) for cell in universe]
+    for cell in first:
+        i = keys.index(_key(cell))
+        chosen.append(i)
+        wanted -= pairs[i]
+        runs.update(related[i])
     while wanted:
         best, best_score = None, None
         for i, cell_pairs in enumerate(pairs):

@@ -186,7 +186,12 @@ def check_cell(cell: dict, world: dict) -> None:
         np.testing.assert_array_equal(data, ref, err_msg="FMI 3.0 vs FMI 2.0")
 
 
-QUICK = matrix.pairwise()
+#: must hold: truck3 and two_trucks with the static correction, jacobi == monolithic
+MUST_HOLD = [matrix.normal({"vehicle": vehicle, "pavement": "corrected", "master": "jacobi",
+                            "fmi": "2", "kernel": kernel, "backend": "python"})
+             for vehicle in ("truck3", "two_trucks") for kernel in ("c", "numpy")]
+#: the pairwise subset, the must-hold cells among it (their pairs and runs need no other cell)
+QUICK = matrix.pairwise(first=MUST_HOLD)
 EVERY = matrix.cells()
 
 
@@ -214,12 +219,9 @@ def test_every_cell(cell, world):
     check_cell(cell, world)
 
 
-#: must hold: truck3 and two_trucks with the static correction, jacobi == monolithic
-MUST_HOLD = [matrix.normal({"vehicle": vehicle, "pavement": "corrected", "master": "jacobi",
-                            "fmi": "2", "kernel": kernel, "backend": "python"})
-             for vehicle in ("truck3", "two_trucks") for kernel in ("c", "numpy")]
 
 
-@pytest.mark.parametrize("cell", MUST_HOLD, ids=matrix.cell_id)
-def test_the_corrected_response_with_several_vehicles_and_axles(cell, world):
-    check_cell(cell, world)
+def test_the_corrected_response_with_several_vehicles_and_axles():
+    """The must-hold cells are quick cells (test_cell runs them)."""
+    quick = {matrix.cell_id(c) for c in QUICK}
+    assert all(matrix.cell_id(c) in quick for c in MUST_HOLD)
