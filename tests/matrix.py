@@ -30,7 +30,7 @@ Nothing here imports vrcosim: the table is plain data.
 from __future__ import annotations
 
 import itertools
-from typing import Iterator
+from typing import Iterator, Sequence
 
 #: seconds simulated in each cell (h = dt = 1 ms: 50 communication steps)
 STOP_TIME = 0.05
@@ -183,7 +183,7 @@ def _pairs(cell: dict) -> Iterator[tuple]:
             yield (a, cell[a], b, cell[b])
 
 
-def pairwise(universe: list[dict] | None = None, first: list[dict] = ()) -> list[dict]:
+def pairwise(universe: list[dict] | None = None, first: Sequence[dict] = ()) -> list[dict]:
     """A subset of ``universe`` (default :func:`cells`) that holds every pair of values
     (of any two axes) that a cell of ``universe`` holds, and the cells ``first`` (taken
     before the greedy choice below: the pairs and runs they hold need no other cell).

@@ -219,9 +219,8 @@ def test_every_cell(cell, world):
     check_cell(cell, world)
 
 
-
-
-def test_the_corrected_response_with_several_vehicles_and_axles():
-    """The must-hold cells are quick cells (test_cell runs them)."""
+def test_the_must_hold_cells_run_in_the_quick_suite():
+    """truck3 and two_trucks with the static correction, jacobi == monolithic (issue 21's
+    must-hold) are quick cells: test_cell checks them."""
     quick = {matrix.cell_id(c) for c in QUICK}
     assert all(matrix.cell_id(c) in quick for c in MUST_HOLD)
