@@ -95,12 +95,11 @@ def library():
     except OSError as err:
         _REPORT = f"off: loading {path} failed: {err}"
         return None
-    for lib in (cdll,):
-        lib.vr_format_rows.restype = c_long
-        lib.vr_format_rows.argtypes = [c_void_p, c_long, c_long, c_void_p, c_long, c_void_p,
-                                       c_void_p]
-        lib.vr_repr.restype = c_long
-        lib.vr_repr.argtypes = [c_double, c_void_p, c_long, c_void_p, c_void_p]
+    cdll.vr_format_rows.restype = c_long
+    cdll.vr_format_rows.argtypes = [c_void_p, c_long, c_long, c_void_p, c_long, c_void_p,
+                                    c_void_p]
+    cdll.vr_repr.restype = c_long
+    cdll.vr_repr.argtypes = [c_double, c_void_p, c_long, c_void_p, c_void_p]
     cdll.vr_fused_run.restype = c_int
     cdll.vr_fused_run.argtypes = ([c_void_p] * 4 + [c_long] * 4 + [c_double, c_double] +
                                   [c_long] * 4 + [c_void_p, c_long] + [c_void_p] * 5)
