@@ -81,6 +81,22 @@ def _fmu_cache_in_a_tmp_folder(tmp_path_factory):
         os.environ[CACHE_VARIABLE] = saved
 
 
+@pytest.fixture(scope="session", autouse=True)
+def native_builds_linux_only():
+    """Native units built in this session (and its processes) are Linux-only
+    (``$VRCOSIM_MINGW_CC=off``): their win64 binaries are tests/test_native_win64.py's,
+    which restores the value this fixture gives, ``$VRCOSIM_MINGW_CC`` as the session found
+    it (None: unset); elsewhere the cross-compile checked nothing and cost a tenth of the
+    suite's compiler time."""
+    of_the_user = os.environ.get("VRCOSIM_MINGW_CC")
+    os.environ["VRCOSIM_MINGW_CC"] = "off"
+    yield of_the_user
+    if of_the_user is None:
+        os.environ.pop("VRCOSIM_MINGW_CC", None)
+    else:
+        os.environ["VRCOSIM_MINGW_CC"] = of_the_user
+
+
 @pytest.fixture(scope="session")
 def compiled_kernel():
     """The kernel library, compiled into the session's cache on first use; skips the test
@@ -130,7 +146,7 @@ def session_fmus(tmp_path_factory):
     A Vehicle.fmu depends on ``axles`` only and a Pavement.fmu on its load count only
     (``loads``, default ``2 * axles``), so each is keyed on that; ``isa`` (the kernel
     library's ISA variant, native units only) is part of the key. The native units are
-    built without their win64 binaries (``VRCOSIM_MINGW_CC=off``): those, and the build
+    built without their win64 binaries (:func:`native_builds_linux_only`): those, and the build
     command itself, are tests/test_native_win64.py's and tests/test_native_build.py's
     own builds. The FMUs are shared: a test must not change the files (extract a copy).
     Tests of the build itself keep their own builds."""
@@ -161,15 +177,7 @@ def _build(backend: str, fmi: int, unit: str, sizes: dict, isa: str, out: Path) 
         from vrcosim.fmus.native.build import build_native_fmu
 
         compiler_or_skip()
-        saved = os.environ.get("VRCOSIM_MINGW_CC")
-        os.environ["VRCOSIM_MINGW_CC"] = "off"
-        try:
-            return build_native_fmu(unit, out, fmi=fmi, isa=isa, **sizes)
-        finally:
-            if saved is None:
-                os.environ.pop("VRCOSIM_MINGW_CC", None)
-            else:
-                os.environ["VRCOSIM_MINGW_CC"] = saved
+        return build_native_fmu(unit, out, fmi=fmi, isa=isa, **sizes)
     if fmi == 3:
         from vrcosim.fmus.build3 import build_fmu3
 

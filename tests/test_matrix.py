@@ -41,16 +41,10 @@ def world(tmp_path_factory, session_fmus):
     objects come from the session's cache) and the third-party vehicle."""
     import thirdparty_fmus as tp
 
-    saved_mingw = os.environ.get("VRCOSIM_MINGW_CC")
-    os.environ["VRCOSIM_MINGW_CC"] = "off"     # the cells run linux64 (win64: test_native_win64)
     try:
         car = tp.build_quarter_car_vehicle(tmp_path_factory.mktemp("matrix-thirdparty"), n=4)
         yield {"quartercar": car, "session_fmus": session_fmus}
     finally:
-        if saved_mingw is None:
-            os.environ.pop("VRCOSIM_MINGW_CC", None)
-        else:
-            os.environ["VRCOSIM_MINGW_CC"] = saved_mingw
         _RUNS.clear()
         _SCENARIOS.clear()
 

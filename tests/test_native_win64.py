@@ -43,6 +43,18 @@ pytestmark = pytest.mark.skipif(
 
 
 # ------------------------------------------------------------ tools
+@pytest.fixture(scope="module", autouse=True)
+def _cross_compiler_of_the_user(native_builds_linux_only):
+    """This module's builds and processes see ``$VRCOSIM_MINGW_CC`` as the user set it (the
+    rest of the session builds Linux-only: tests/conftest.py)."""
+    with pytest.MonkeyPatch.context() as mp:
+        if native_builds_linux_only is None:
+            mp.delenv(win64.ENV, raising=False)
+        else:
+            mp.setenv(win64.ENV, native_builds_linux_only)
+        yield
+
+
 def windows_path(path: Path) -> str:
     """``path`` as a Windows program under wine sees it: drive Z: is the Unix root."""
     return "Z:" + str(Path(path).resolve()).replace("/", "\\")
