@@ -1,6 +1,7 @@
 """The object cache of the native builds (fmus/objects.py): a build reuses every
-object an earlier build compiled, compiles again only what includes the build's own token
-or configuration, and links the library that the documented one-command build gives."""
+object an earlier build compiled, compiles again only what includes its configuration (a
+rebuild of one configuration: only its token, fmu_token.c), and links the library that the
+documented one-command build gives."""
 from __future__ import annotations
 
 import subprocess
@@ -40,7 +41,6 @@ def _build_counting(monkeypatch, folder, **config):
 def test_a_second_build_compiles_only_what_holds_its_token_and_links_the_documented_library(
         tmp_path, monkeypatch):
     compiler_or_skip()
-    monkeypatch.setenv("VRCOSIM_MINGW_CC", "off")
     # the session's cache (tests/conftest.py): the first build fills it where it lacks an
     # object; the second, of another configuration and token, must find every kernel's
     first, _ = _build_counting(monkeypatch, tmp_path / "a")
@@ -63,6 +63,22 @@ def test_a_second_build_compiles_only_what_holds_its_token_and_links_the_documen
     assert run.returncode == 0, run.stderr
     built = (folder / "binaries" / "linux64" / "Pavement.so").read_bytes()
     assert built == reference.read_bytes()
+
+
+def test_a_rebuild_of_one_configuration_compiles_only_its_token(tmp_path, monkeypatch):
+    """Two builds of one configuration differ in their instantiation token only, and only
+    fmu_token.c holds it: the second build compiles that file alone."""
+    from fmpy import read_model_description
+
+    compiler_or_skip()
+    first, _ = _build_counting(monkeypatch, tmp_path / "a", loads=8)
+    second, compiled_second = _build_counting(monkeypatch, tmp_path / "b", loads=8)
+    assert compiled_second == ["fmu_token.c"], compiled_second
+    guids = [read_model_description(str(path)).guid for path in (first, second)]
+    assert guids[0] != guids[1]
+    for path, guid in zip((first, second), guids):
+        with zipfile.ZipFile(path) as z:
+            assert f'"{guid}"' in z.read("sources/fmu_token.c").decode()
 
 
 def test_a_cached_object_that_warned_still_fails_the_build(tmp_path, monkeypatch):

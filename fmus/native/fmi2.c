@@ -53,12 +53,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 {
     fmi2_layer *layer;
     const char *why = NULL;
+    char mismatch[160];
     (void)fmuResourceLocation;
     (void)visible;
     if (fmuType != fmi2CoSimulation)
         why = "[" VR_OWNER "] fmi2Instantiate: this FMU supports Co-Simulation only";
-    else if (fmuGUID == NULL || strcmp(fmuGUID, VR_TOKEN) != 0)
-        why = "[" VR_OWNER "] fmi2Instantiate: the GUID does not match this FMU's (" VR_TOKEN ")";
+    else if (fmuGUID == NULL || strcmp(fmuGUID, vr_token) != 0) {
+        snprintf(mismatch, sizeof mismatch,
+                 "[" VR_OWNER "] fmi2Instantiate: the GUID does not match this FMU's (%s)",
+                 vr_token);
+        why = mismatch;
+    }
     if (why != NULL) {
         if (functions != NULL && functions->logger != NULL)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,

@@ -71,12 +71,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)resourcePath; (void)visible; (void)eventModeUsed; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
     (void)intermediateUpdate;
-    if (instantiationToken == NULL || strcmp(instantiationToken, VR_TOKEN) != 0) {
+    if (instantiationToken == NULL || strcmp(instantiationToken, vr_token) != 0) {
         if (logMessage != NULL) {
             char message[256];
             snprintf(message, sizeof message, "[%s] fmi3InstantiateCoSimulation: the "
                      "instantiation token does not match this FMU's (%s)",
-                     instanceName ? instanceName : VR_OWNER, VR_TOKEN);
+                     instanceName ? instanceName : VR_OWNER, vr_token);
             logMessage(instanceEnvironment, fmi3Error, "logStatusError", message);
         }
         return NULL;

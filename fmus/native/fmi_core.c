@@ -569,7 +569,7 @@ int vr_core_get_state(vr_instance *inst, vr_state **state)
     memcpy(s->magic, VR_STATE_MAGIC, 4);
     s->format = VR_STATE_FORMAT;
     s->unit_id = VR_UNIT_ID;
-    s->token_hash = fnv32(VR_TOKEN);
+    s->token_hash = fnv32(vr_token);
     s->configuration = configuration();
     s->vars_size = (uint32_t)sizeof(vr_unit_vars);
     s->n_doubles = (uint32_t)n;
@@ -594,7 +594,7 @@ static int state_valid(vr_instance *inst, int call, const vr_state *s, size_t si
     else if (memcmp(s->magic, VR_STATE_MAGIC, 4) != 0) why = "not a vrcosim state (no magic VRCS)";
     else if (s->format != VR_STATE_FORMAT) why = "of another format version";
     else if (s->unit_id != VR_UNIT_ID) why = "of another unit";
-    else if (s->token_hash != fnv32(VR_TOKEN)) why = "of another build of this FMU";
+    else if (s->token_hash != fnv32(vr_token)) why = "of another build of this FMU";
     else if (s->configuration != configuration() || s->vars_size != sizeof(vr_unit_vars))
         why = "of another configuration (number of wheels or loads)";
     else if (s->n_doubles > 100000000u || size != state_bytes(s->n_doubles))

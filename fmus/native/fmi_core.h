@@ -2,7 +2,7 @@
  * its variables, the state machine, logging, doStep and the FMU state.
  *
  * Compiled with the FMU's generated fmu_config.h (fmus/native/build.py), which names the
- * unit: VR_OWNER ("vehicle"), VR_UNIT_ID, VR_TOKEN, the unit's vars struct, API and table:
+ * unit: VR_OWNER ("vehicle"), VR_UNIT_ID, the unit's vars struct, API and table:
  *   typedef <unit>_vars vr_unit_vars;  typedef <unit> vr_unit_t;
  *   VR_UNIT_NEW VR_UNIT_FREE VR_UNIT_SETUP VR_UNIT_STEP VR_UNIT_OUTPUTS VR_UNIT_STATE_SIZE
  *   VR_UNIT_STATE_SAVE VR_UNIT_STATE_LOAD VR_VARS_DEFAULTS VR_VAR_TABLE VR_N_VARS
@@ -15,6 +15,11 @@
 #include "unit.h"
 #include "fmi_state.h"
 #include "fmu_config.h"
+
+/* the build's instantiation token (the modelDescription's guid / instantiationToken): the
+ * generated fmu_token.c, the one file that differs between two builds of one configuration,
+ * so that a rebuild takes every other object from the object cache (fmus/objects.py) */
+extern const char vr_token[];
 
 /* the largest number of internal steps one doStep may take (a bounded cost per call) */
 #ifndef VR_MAX_INTERNAL_STEPS
