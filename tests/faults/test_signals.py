@@ -44,7 +44,7 @@ def test_sigint_20_times(tmp_path, cached_fmus):
 
 
 def test_sigterm_exits_143_interrupted(tmp_path, cached_fmus):
-    done = run_cli(LONG_RUN, tmp_path / "run", send=[(1.5, signal.SIGTERM)])
+    done = run_cli(LONG_RUN, tmp_path / "run", send=[(0.5, signal.SIGTERM)])
     assert done.returncode == 143, done.stderr[-2000:]
     assert done.sidecar["status"] == "interrupted"
     assert "interrupted by SIGTERM" in done.sidecar["stopped"]
@@ -65,7 +65,7 @@ def test_second_sigint_stops_at_once_with_whole_lines(tmp_path, cached_fmus):
     deadline = time.monotonic() + 60.0
     while not (out / "results.csv").is_file() and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.7)                                      # rows are being written
+    time.sleep(0.3)                                      # rows are being written
     proc.send_signal(signal.SIGINT)
     time.sleep(0.05)                                     # two signals at once count as one
     proc.send_signal(signal.SIGINT)
@@ -85,7 +85,8 @@ def test_second_sigint_stops_at_once_with_whole_lines(tmp_path, cached_fmus):
 
 
 def test_sigkill_leaves_readable_csv_and_running_sidecar(tmp_path, cached_fmus):
-    done = run_cli(LONG_RUN, tmp_path / "run", send=[(2.0, signal.SIGKILL)])
+    # the CSV is flushed every 0.5 s of wall time (results/writer.py): two flushes by then
+    done = run_cli(LONG_RUN, tmp_path / "run", send=[(1.2, signal.SIGKILL)])
     assert done.returncode == -signal.SIGKILL
     assert done.sidecar["status"] == "running"
     rows = done.rows()
