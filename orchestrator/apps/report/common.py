@@ -32,7 +32,7 @@ class Settings:
     def make(cls, quick: bool) -> "Settings":
         if not quick:
             return cls()
-        return cls(quick=True, b0_stop=4.0, transient=1.0, lyapunov_duration=1.5, af_points=6,
+        return cls(quick=True, b0_stop=4.0, transient=1.0, lyapunov_duration=0.5, af_points=6,
                    af_stop=2.0, af_transient=1.0, effect_stop=1.5, effect_transient=0.5)
 
 
