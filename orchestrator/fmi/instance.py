@@ -125,8 +125,16 @@ def load_binary(kind, path, md, folder: str, name: str):
             os.chdir(cwd)
 
 
-def _inside(path: str, root: str) -> bool:
-    return os.path.realpath(path).startswith(root + os.sep)
+def _inside(path: str, root: str, folders: dict[str, str] | None = None) -> bool:
+    """Whether ``path`` resolves into the (resolved) folder ``root``. ``folders`` memoizes
+    the resolved folders of one call's many paths (a module's file that is not a link
+    resolves to its resolved folder plus its name)."""
+    if folders is None or os.path.islink(path):
+        return os.path.realpath(path).startswith(root + os.sep)
+    folder, name = os.path.split(path)
+    if folder not in folders:
+        folders[folder] = os.path.realpath(folder)
+    return os.path.join(folders[folder], name).startswith(root + os.sep)
 
 
 @contextmanager
@@ -148,11 +156,12 @@ def host_imports_first(folder: str) -> Iterator[None]:
         added = [p for p in sys.path if p not in path_before]
         if added:
             sys.path[:] = [p for p in sys.path if p not in added] + added
-        root = os.path.realpath(folder)
-        loaded = [(name, getattr(module, "__file__", None))
-                  for name, module in list(sys.modules.items()) if name not in known]
-        inside = {name for name, origin in loaded if origin and _inside(origin, root)}
-        host_path = [p for p in sys.path if not (p and _inside(p, root))]
+        root, folders = os.path.realpath(folder), {}
+        loaded = [(name, getattr(sys.modules.get(name), "__file__", None))
+                  for name in sys.modules.keys() - known]
+        inside = {name for name, origin in loaded
+                  if origin and isinstance(origin, str) and _inside(origin, root, folders)}
+        host_path = [p for p in sys.path if not (p and _inside(p, root))] if inside else []
         for top in {name for name in inside if "." not in name}:
             spec = importlib.machinery.PathFinder.find_spec(top, host_path)
             if spec is None or not spec.origin or _inside(spec.origin, root):
