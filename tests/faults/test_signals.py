@@ -17,8 +17,10 @@ SEED = 20261215
 
 #: a run far longer than any signal's delay: the default 20 s take about a second of wall
 #: time through the native units, so these runs go slowly (0.4 m/s, 240 m on the plate) for
-#: 600 s (about half a minute) and are interrupted long before their end
-LONG_RUN = ["--set", "simulation.stop_time=600", "--set", "vehicle.v=0.4"]
+#: 600 s (about half a minute) and are interrupted long before their end; they record every
+#: 10th step (fmpy's CSV reader took about a second for the rows of every step)
+LONG_RUN = ["--set", "simulation.stop_time=600", "--set", "vehicle.v=0.4",
+            "--set", "simulation.output_interval=10"]
 
 
 def _interrupt_runs(tmp_path, count: int, cached_fmus) -> None:
