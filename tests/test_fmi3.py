@@ -462,7 +462,7 @@ def test_each_fmi3_build_runs_its_own_bundled_code(fmu3, tmp_path):
         host = Host3(fmu3["Pavement"], f"i{k}").start()
         host.step(1e-3)
         host.close()
-        gc.collect()
+    gc.collect()            # once: a full collection of a test worker's heap takes 0.3 s
 
 
 FATAL_PATHS = r"""

@@ -175,4 +175,4 @@ def test_many_instantiations_in_one_process(fmu_paths, name):
         host = Host(fmu_paths[name], f"i{k}").start()
         host.step(1e-3)
         host.close()
-        gc.collect()
+    gc.collect()            # once: a full collection of a test worker's heap takes 0.3 s
