@@ -10,7 +10,7 @@ equals the Linux binaries' run to 1e-12 of each column's range, for FMI 2.0 and 
 
 A machine without ``x86_64-w64-mingw32-gcc`` (Debian: gcc-mingw-w64-x86-64) or wine
 (Debian: wine64) skips these tests with that reason. The wine prefix's initialisation
-(8 s on an idle machine, up to 30 s on the loaded shared one) is paid once per module;
+(7 s on an idle machine, up to 30 s on the loaded shared one) is paid once per module;
 the quick suite keeps the lag and the FMI 2.0 native runs under wine, ``-m slow`` adds FMI
 3.0, the missing-DLL message and the rebuilds from ``sources/``.
 """
@@ -108,8 +108,18 @@ def linux_host(tmp_path_factory) -> Path:
 
 
 def run_windows(wine, host: Path, args, timeout=600) -> subprocess.CompletedProcess:
-    return subprocess.run([wine.exe, str(host), *args], env=wine.env, capture_output=True,
-                          text=True, timeout=timeout)
+    """The Windows ``host`` run under wine; its output read from files (wine's server and
+    services inherit a pipe and hold it open for seconds after the host ended)."""
+    import tempfile
+
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        done = subprocess.run([wine.exe, str(host), *args], env=wine.env, stdout=out,
+                              stderr=err, timeout=timeout)
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(done.args, done.returncode,
+                                           out.read().decode(errors="replace"),
+                                           err.read().decode(errors="replace"))
 
 
 def run_linux(host: Path, args, timeout=600) -> subprocess.CompletedProcess:

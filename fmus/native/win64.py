@@ -379,8 +379,15 @@ def wine_env(prefix: str | os.PathLike, base: dict | None = None) -> dict[str, s
 
 
 def wine_prefix(prefix: str | os.PathLike, timeout: float = 600) -> tuple[str, float]:
-    """Initialise the wine prefix ``prefix`` (``wineboot --init``, then wait for
-    ``wineserver``); return ``(wine, seconds it took)``.
+    """Initialise the wine prefix ``prefix`` (``wineboot --init``); return ``(wine, seconds
+    it took)``.
+
+    Nothing waits for the processes wineboot leaves running (the server writes the registry
+    files, ``system.reg``, when it exits: ``wineserver --wait`` took 5 s more); the next
+    programs use them. Read a wine program's output from a file, not a pipe: the server
+    and the services a program starts inherit its output and keep a pipe open for seconds
+    after the program ended. Stop them with ``wineserver -k`` in the prefix's environment
+    (:func:`wine_env`).
 
     Raises RuntimeError when wine is missing or the initialisation fails.
     """
@@ -389,13 +396,14 @@ def wine_prefix(prefix: str | os.PathLike, timeout: float = 600) -> tuple[str, f
         raise RuntimeError("no wine64 or wine on PATH (Debian: apt-get install wine64)")
     env = wine_env(prefix)
     start = time.perf_counter()
-    run = subprocess.run([wine, "wineboot", "--init"], env=env, capture_output=True, text=True,
-                         timeout=timeout)
-    server = _wineserver(wine)
-    if server:
-        subprocess.run([server, "--wait"], env=env, capture_output=True, timeout=timeout)
-    seconds = time.perf_counter() - start
-    if run.returncode != 0 or not (Path(prefix) / "system.reg").is_file():
-        raise RuntimeError(f"wineboot --init in {prefix} failed (status {run.returncode}): "
-                           f"{(run.stderr or run.stdout).strip()[-1000:]}")
+    # the output goes to a file, not a pipe: the processes wineboot leaves running (the
+    # server, services.exe) inherit it, and reading a pipe to its end waits for them too
+    with tempfile.TemporaryFile() as output:
+        run = subprocess.run([wine, "wineboot", "--init"], env=env, stdout=output,
+                             stderr=subprocess.STDOUT, timeout=timeout)
+        seconds = time.perf_counter() - start
+        output.seek(0)
+        said = output.read().decode(errors="replace").strip()[-1000:]
+    if run.returncode != 0 or not (Path(prefix) / "drive_c" / "windows" / "system32").is_dir():
+        raise RuntimeError(f"wineboot --init in {prefix} failed (status {run.returncode}): {said}")
     return wine, seconds
