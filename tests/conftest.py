@@ -39,6 +39,33 @@ def _files_in(top: Path, skip_tools: bool) -> dict[str, tuple[int, int]]:
     return found
 
 
+#: test files of few but long tests (their tests' time summed on this project's 2-core
+#: machine, 2026-12-21, longest first): report 18 s, sweep faults 14 s, sweep 16 s, README
+#: 11 s, the pavement unit's sanitizers 8 s, cache key 7 s, the vehicle's sanitizers 5 s,
+#: heavy imports 4 s, signals 8 s. xdist's loadfile order (most tests first) started them
+#: last, where the longest kept one worker busy for up to 18 s after the other had ended.
+LONG_FILES = ("test_report.py", "faults/test_sweep_faults.py", "test_sweep.py",
+              "test_readme.py", "test_native_pavement_sanitizers.py", "test_fmu_cache_key.py",
+              "test_vehicle_kernel_sanitizers.py", "test_heavy_imports.py",
+              "faults/test_signals.py")
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    """The files in the order the two workers take them (``--no-loadscope-reorder`` in
+    pyproject.toml keeps it): :data:`LONG_FILES` first, then the others with the most tests
+    first, as xdist would order them (a file's tests keep their order)."""
+    by_file: dict[str, list] = {}
+    for item in items:
+        by_file.setdefault(item.nodeid.split("::", 1)[0], []).append(item)
+    first = [f"tests/{name}" for name in LONG_FILES]
+
+    def place(name: str) -> tuple[int, int]:
+        return (0, first.index(name)) if name in first else (1, -len(by_file[name]))
+
+    items[:] = [item for name in sorted(by_file, key=place) for item in by_file[name]]
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _no_test_writes_outside_temporary_folders():
     """Issue 24: no test writes outside temporary folders. The session fails (an error at
