@@ -19,6 +19,10 @@ CC = os.environ.get("CC") or shutil.which("gcc")
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer", "-g")
 
+#: the quick test's flags: unoptimised (every access as written is checked; a third faster to
+#: build than -O1); the slow test adds the kernel library's -O3 and ISA
+QUICK_FLAGS = ("-O0", "-ffp-contract=off")
+
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler ($CC, gcc)")
 
 
@@ -46,7 +50,7 @@ def _check(run: subprocess.CompletedProcess) -> None:
 
 
 def test_the_unit_runs_clean_under_asan_and_ubsan(tmp_path):
-    _check(_build_and_run(tmp_path, 4, ("-O1", "-ffp-contract=off")))
+    _check(_build_and_run(tmp_path, 4, QUICK_FLAGS))
 
 
 @pytest.mark.slow

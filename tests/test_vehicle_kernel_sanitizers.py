@@ -25,6 +25,10 @@ SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer", "-g")
 NAMES = ("3-D truck", "planar truck", "planar six axles", "tractor-semitrailer")
 
+#: the quick test's flags: unoptimised (every access as written is checked; a third faster to
+#: build than -O1); the slow test adds the kernel library's -O3 and ISA
+QUICK_FLAGS = ("-O0", "-ffp-contract=off")
+
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler ($CC, gcc)")
 
 
@@ -53,7 +57,7 @@ def _build_and_run(folder: Path, flags, unit: bool = False) -> subprocess.Comple
 
 
 def test_the_vehicle_kernel_runs_clean_under_asan_and_ubsan(tmp_path):
-    run = _build_and_run(tmp_path, ("-O1", "-ffp-contract=off"))
+    run = _build_and_run(tmp_path, QUICK_FLAGS)
     assert run.returncode == 0, run.stdout + run.stderr
     assert run.stderr == "", run.stderr          # no sanitizer report
     assert run.stdout.splitlines() == [f"{name}, ok" for name in NAMES], run.stdout
@@ -71,7 +75,7 @@ def test_the_vehicle_kernel_with_the_library_flags_runs_clean_under_the_sanitize
 
 
 def test_the_native_vehicle_unit_of_5_axles_runs_clean_under_asan_and_ubsan(tmp_path):
-    run = _build_and_run(tmp_path, ("-O1", "-ffp-contract=off"), unit=True)
+    run = _build_and_run(tmp_path, QUICK_FLAGS, unit=True)
     assert run.returncode == 0, run.stdout + run.stderr
     assert run.stderr == "", run.stderr          # no sanitizer report
     lines = run.stdout.splitlines()
