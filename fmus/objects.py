@@ -2,11 +2,11 @@
 the one object cache of the native builds (the Linux library and the win64 DLL).
 
 A native build stages the unit's and the kernels' sources in a fresh folder beside its
-generated files (``<Unit>_vars.h``, the wheel or load count; ``fmu_config.h``, the unit;
-``fmu_token.c``, the build's token). Most files include neither header (the kernels:
-about three quarters of the Pavement unit's compile time) and give the same object in every
-build; a rebuild of one configuration compiles ``fmu_token.c`` alone. An object is keyed on the sha256 of
-the preprocessed source (``cc -E -P``: the code after every include and macro, without line
+generated files (``<Unit>_vars.h``, the wheel or load count; ``fmu_unit.c``, the unit
+behind the FMI layer; ``fmu_token.c``, the build's token). Most files include no
+generated header (the FMI layer; the kernels: about three quarters of the Pavement unit's
+compile time) and give the same object in every build; a rebuild of one configuration
+compiles ``fmu_token.c`` alone. An object is keyed on the sha256 of the preprocessed source (``cc -E -P``: the code after every include and macro, without line
 markers, so neither the stage's path nor the token of another file enters), the compiler's
 identity and the flags (without ``-I`` paths); it is kept in this process and in the cache
 folder (:func:`vrcosim.fmus.cache.cache_root` ``/objects``), with its warnings, so a

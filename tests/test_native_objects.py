@@ -38,17 +38,20 @@ def _build_counting(monkeypatch, folder, **config):
     return path, compiled
 
 
-def test_a_second_build_compiles_only_what_holds_its_token_and_links_the_documented_library(
+def test_a_second_build_compiles_only_what_holds_its_configuration_and_links_the_documented_library(
         tmp_path, monkeypatch):
     compiler_or_skip()
     # the session's cache (tests/conftest.py): the first build fills it where it lacks an
-    # object; the second, of another configuration and token, must find every kernel's
+    # object; the second, of another configuration and token, must find every other one
     first, _ = _build_counting(monkeypatch, tmp_path / "a")
     second, compiled_second = _build_counting(monkeypatch, tmp_path / "b", loads=6)
     sources = {n.rsplit("/", 1)[-1] for n in zipfile.ZipFile(first).namelist()
                if n.startswith("sources/") and n.endswith(".c")}
-    assert compiled_second and not set(compiled_second) & CONFIGURATION_FREE, compiled_second
-    assert set(compiled_second) < sources
+    # the FMI layer (fmi_core.c, fmi2.c) names no unit nor size: only the unit's own file,
+    # its descriptor and its token hold the configuration
+    assert sorted(compiled_second) == ["fmu_token.c", "fmu_unit.c", "pavement_unit.c"], \
+        compiled_second
+    assert set(compiled_second) < sources and not set(compiled_second) & CONFIGURATION_FREE
     # the library equals the one command of BUILD.txt run on the FMU's own sources
     folder = tmp_path / "x"
     with zipfile.ZipFile(second) as z:

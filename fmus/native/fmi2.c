@@ -52,19 +52,18 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean loggingOn)
 {
     fmi2_layer *layer;
-    const char *why = NULL;
-    char mismatch[160];
+    char why[200];
     (void)fmuResourceLocation;
     (void)visible;
+    why[0] = '\0';
     if (fmuType != fmi2CoSimulation)
-        why = "[" VR_OWNER "] fmi2Instantiate: this FMU supports Co-Simulation only";
-    else if (fmuGUID == NULL || strcmp(fmuGUID, vr_token) != 0) {
-        snprintf(mismatch, sizeof mismatch,
-                 "[" VR_OWNER "] fmi2Instantiate: the GUID does not match this FMU's (%s)",
-                 vr_token);
-        why = mismatch;
-    }
-    if (why != NULL) {
+        snprintf(why, sizeof why, "[%s] fmi2Instantiate: this FMU supports Co-Simulation only",
+                 vr_unit.owner);
+    else if (fmuGUID == NULL || strcmp(fmuGUID, vr_token) != 0)
+        snprintf(why, sizeof why,
+                 "[%s] fmi2Instantiate: the GUID does not match this FMU's (%s)",
+                 vr_unit.owner, vr_token);
+    if (why[0] != '\0') {
         if (functions != NULL && functions->logger != NULL)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
                               "logStatusError", why);

@@ -76,7 +76,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
             char message[256];
             snprintf(message, sizeof message, "[%s] fmi3InstantiateCoSimulation: the "
                      "instantiation token does not match this FMU's (%s)",
-                     instanceName ? instanceName : VR_OWNER, vr_token);
+                     instanceName ? instanceName : vr_unit.owner, vr_token);
             logMessage(instanceEnvironment, fmi3Error, "logStatusError", message);
         }
         return NULL;

@@ -107,9 +107,9 @@ int vr_core_failed(vr_instance *inst, int call, int status)
         char text[VR_LOG_SIZE + 96];
         if (inst->errors > 1)
             snprintf(text, sizeof text, "%s FMU: %s failed (%d errors above, the last: %s)",
-                     VR_OWNER, vr_core_call_name(inst, call), inst->errors, reason);
+                     vr_unit.owner, vr_core_call_name(inst, call), inst->errors, reason);
         else
-            snprintf(text, sizeof text, "%s FMU: %s failed: %s", VR_OWNER,
+            snprintf(text, sizeof text, "%s FMU: %s failed: %s", vr_unit.owner,
                      vr_core_call_name(inst, call), reason[0] ? reason : "(no reason given)");
         text[VR_LOG_SIZE - 1] = '\0';
         emit(inst, status, "vrcosimError", text);
@@ -122,12 +122,14 @@ vr_instance *vr_core_new(const char *name, int fmi, int logging_on, vr_emit_fn f
 {
     vr_instance *inst = (vr_instance *)calloc(1, sizeof(vr_instance));
     if (inst == NULL) return NULL;
-    inst->unit = VR_UNIT_NEW();
+    inst->vars = calloc(1, vr_unit.vars_size);
+    inst->unit = inst->vars != NULL ? vr_unit.create() : NULL;
     if (inst->unit == NULL) {
+        free(inst->vars);
         free(inst);
         return NULL;
     }
-    snprintf(inst->name, sizeof inst->name, "%s", name && name[0] ? name : VR_OWNER);
+    snprintf(inst->name, sizeof inst->name, "%s", name && name[0] ? name : vr_unit.owner);
     inst->fmi = fmi;
     inst->state = VR_ST_INSTANTIATED;
     inst->logging_on = logging_on ? 1 : 0;
@@ -136,14 +138,15 @@ vr_instance *vr_core_new(const char *name, int fmi, int logging_on, vr_emit_fn f
     inst->layer = layer;
     inst->log.fn = unit_log;
     inst->log.env = inst;
-    VR_VARS_DEFAULTS(&inst->vars);
+    vr_unit.defaults(inst->vars);
     return inst;
 }
 
 void vr_core_free(vr_instance *inst)
 {
     if (inst == NULL) return;
-    VR_UNIT_FREE(inst->unit);
+    vr_unit.destroy(inst->unit);
+    free(inst->vars);
     free(inst);
 }
 
@@ -199,7 +202,7 @@ int vr_core_exit_init(vr_instance *inst)
     if (vr_core_allowed(inst, VR_CALL_EXIT_INIT) != VR_OK) return VR_ERROR;
     inst->last_error[0] = '\0';
     inst->errors = 0;
-    status = VR_UNIT_SETUP(inst->unit, &inst->vars, inst->start_time, &inst->log);
+    status = vr_unit.setup(inst->unit, inst->vars, inst->start_time, &inst->log);
     inst->outputs_valid = 0;
     if (status != VR_OK) {
         inst->unit_ready = 0;
@@ -223,7 +226,7 @@ int vr_core_terminate(vr_instance *inst)
 int vr_core_reset(vr_instance *inst)
 {
     if (vr_core_allowed(inst, VR_CALL_RESET) != VR_OK) return VR_ERROR;
-    VR_VARS_DEFAULTS(&inst->vars);
+    vr_unit.defaults(inst->vars);
     inst->state = VR_ST_INSTANTIATED;
     inst->unit_ready = inst->initialized = inst->outputs_valid = 0;
     inst->start_time = inst->time = 0.0;
@@ -242,12 +245,12 @@ static const char *kind_name(int kind)
 static const vr_var *lookup(vr_instance *inst, int call, unsigned vr, int kind)
 {
     const vr_var *var;
-    if (vr >= VR_N_VARS || VR_VAR_TABLE[vr].vr != vr) {
+    if (vr >= vr_unit.n_vars || vr_unit.table[vr].vr != vr) {
         vr_core_log(inst, VR_ERROR, "%s: unknown value reference %u", vr_core_call_name(inst, call),
                     vr);
         return NULL;
     }
-    var = &VR_VAR_TABLE[vr];
+    var = &vr_unit.table[vr];
     if (var->kind != kind) {
         vr_core_log(inst, VR_ERROR, "%s: value reference %u (%s) is a%s %s variable",
                     vr_core_call_name(inst, call), vr, var->name,
@@ -259,7 +262,7 @@ static const vr_var *lookup(vr_instance *inst, int call, unsigned vr, int kind)
 
 static void *field(vr_instance *inst, const vr_var *var)
 {
-    return (char *)&inst->vars + var->offset;
+    return (char *)inst->vars + var->offset;
 }
 
 /* the outputs of the current state and inputs into vars (once per change) */
@@ -270,15 +273,15 @@ static int compute_outputs(vr_instance *inst, int call)
     inst->errors = 0;
     if (!inst->unit_ready) {
         /* Initialization Mode: a provisional set-up with the parameters as they are */
-        if (VR_UNIT_SETUP(inst->unit, &inst->vars, inst->start_time, &silent) != VR_OK) {
+        if (vr_unit.setup(inst->unit, inst->vars, inst->start_time, &silent) != VR_OK) {
             vr_core_log(inst, VR_ERROR, "%s: the outputs are not available: the %s "
                         "parameters are invalid (exitInitializationMode names them)",
-                        vr_core_call_name(inst, call), VR_OWNER);
+                        vr_core_call_name(inst, call), vr_unit.owner);
             return VR_ERROR;
         }
         inst->unit_ready = 1;
     }
-    status = VR_UNIT_OUTPUTS(inst->unit, &inst->vars, &inst->log);
+    status = vr_unit.outputs(inst->unit, inst->vars, &inst->log);
     if (status != VR_OK) {
         if (inst->initialized) inst->state = VR_ST_ERROR;
         return vr_core_failed(inst, call, VR_ERROR);
@@ -294,7 +297,7 @@ int vr_core_get_real(vr_instance *inst, int call, const unsigned *vr, size_t n, 
     if (n && (vr == NULL || values == NULL)) return VR_ERROR;
     for (i = 0; i < n; ++i) {
         const vr_var *var;
-        if (inst->fmi == 3 && vr[i] == VR_VR_TIME) {
+        if (inst->fmi == 3 && vr[i] == vr_unit.vr_time) {
             values[i] = inst->time;
             continue;
         }
@@ -353,7 +356,7 @@ int vr_core_set_real(vr_instance *inst, int call, const unsigned *vr, size_t n,
     for (i = 0; i < n; ++i) {
         vr_value value = {0, 0.0, 0, NULL};
         const vr_var *var;
-        if (inst->fmi == 3 && vr[i] == VR_VR_TIME) {
+        if (inst->fmi == 3 && vr[i] == vr_unit.vr_time) {
             vr_core_log(inst, VR_ERROR, "%s: time (value reference %u) is the independent "
                         "variable; it cannot be set", vr_core_call_name(inst, call), vr[i]);
             return VR_ERROR;
@@ -410,8 +413,8 @@ int vr_core_get_string(vr_instance *inst, int call, const unsigned *vr, size_t n
     if (n && (vr == NULL || values == NULL)) return VR_ERROR;
     for (i = 0; i < n; ++i) {
         const vr_var *var;
-        if (vr[i] == VR_VR_CODE_ORIGIN) {
-            values[i] = VR_CODE_ORIGIN;
+        if (vr[i] == vr_unit.vr_code_origin) {
+            values[i] = vr_unit.code_origin;
             continue;
         }
         var = lookup(inst, call, vr[i], VR_STRING);
@@ -430,7 +433,7 @@ int vr_core_set_string(vr_instance *inst, int call, const unsigned *vr, size_t n
     for (i = 0; i < n; ++i) {
         vr_value value = {0, 0.0, 0, NULL};
         const vr_var *var;
-        if (vr[i] == VR_VR_CODE_ORIGIN) {
+        if (vr[i] == vr_unit.vr_code_origin) {
             vr_core_log(inst, VR_ERROR, "%s: code_origin is calculated; it cannot be set",
                         vr_core_call_name(inst, call));
             return VR_ERROR;
@@ -452,6 +455,14 @@ int vr_core_set_string(vr_instance *inst, int call, const unsigned *vr, size_t n
 }
 
 /* ------------------------------------------------------------ doStep */
+/* the unit's internal step dt (s), a parameter of its vars */
+static double unit_dt(const vr_instance *inst)
+{
+    double dt;
+    memcpy(&dt, (const char *)inst->vars + vr_unit.dt_offset, sizeof dt);
+    return dt;
+}
+
 int vr_core_do_step(vr_instance *inst, double t, double h)
 {
     char rt[VR_REPR_SIZE], rh[VR_REPR_SIZE];
@@ -466,17 +477,17 @@ int vr_core_do_step(vr_instance *inst, double t, double h)
         inst->state = VR_ST_ERROR;
         return vr_core_failed(inst, VR_CALL_DO_STEP, VR_ERROR);
     }
-    tolerance = 1e-6 * inst->vars.dt + 1e-12 * (inst->time < 0 ? -inst->time : inst->time);
+    tolerance = 1e-6 * unit_dt(inst) + 1e-12 * (inst->time < 0 ? -inst->time : inst->time);
     if ((t - inst->time > tolerance) || (inst->time - t > tolerance)) {
         char rtime[VR_REPR_SIZE];
         vr_core_log(inst, VR_ERROR, "doStep: communication point %s s does not match the %s "
-                    "FMU's time %s s", vr_repr(t, rt, sizeof rt), VR_OWNER,
+                    "FMU's time %s s", vr_repr(t, rt, sizeof rt), vr_unit.owner,
                     vr_repr(inst->time, rtime, sizeof rtime));
         inst->state = VR_ST_ERROR;
         return vr_core_failed(inst, VR_CALL_DO_STEP, VR_ERROR);
     }
     inst->outputs_valid = 0;
-    status = VR_UNIT_STEP(inst->unit, &inst->vars, t, h, VR_MAX_INTERNAL_STEPS, &inst->log);
+    status = vr_unit.step(inst->unit, inst->vars, t, h, VR_MAX_INTERNAL_STEPS, &inst->log);
     if (status == VR_OK) {
         inst->time = t + h;
         return VR_OK;
@@ -491,23 +502,23 @@ int vr_core_do_step(vr_instance *inst, double t, double h)
 
 /* ------------------------------------------------------------ FMU state */
 #define VR_STATE_MAGIC "VRCS"
-#define VR_STATE_FORMAT 2u   /* 2: the pavement's X_creep (native-pav) */
+#define VR_STATE_FORMAT 3u   /* 2: the pavement's X_creep; 3: the vars after the header */
 
+/* the header of a state; after it, in one block: the unit's vars (vars_size bytes, padded
+ * to 8), the checksum (FNV-1a 64 of every byte before it and of the doubles), the unit's
+ * doubles (n_doubles, at least one allocated) */
 struct vr_state {
     char magic[4];
     uint32_t format;            /* VR_STATE_FORMAT */
-    uint32_t unit_id;           /* VR_UNIT_ID: 1 vehicle, 2 pavement */
+    uint32_t unit_id;           /* vr_unit.unit_id: 1 vehicle, 2 pavement */
     uint32_t token_hash;        /* FNV-1a of the instantiation token: this build */
-    uint32_t configuration;     /* VR_N_VARS, VR_CONFIG_N */
-    uint32_t vars_size;         /* sizeof(vr_unit_vars) */
+    uint32_t configuration;     /* vr_unit.n_vars, vr_unit.configuration_n */
+    uint32_t vars_size;         /* vr_unit.vars_size */
     uint32_t n_doubles;         /* the unit's state */
     uint32_t fsm;               /* the state machine's state */
     uint32_t flags;             /* 1: initialized, 2: unit set up */
     uint32_t reserved;
     double start_time, time;
-    vr_unit_vars vars;
-    uint64_t checksum;          /* FNV-1a 64 of every byte before it and of the doubles */
-    double unit[1];             /* n_doubles (at least one allocated) */
 };
 
 static uint32_t fnv32(const char *text)
@@ -530,30 +541,59 @@ static uint64_t fnv64(const unsigned char *data, size_t n, uint64_t h)
     return h;
 }
 
+/* byte offsets in a state of this unit: its checksum, its doubles (after the padded vars) */
+static size_t checksum_offset(void)
+{
+    return sizeof(vr_state) + ((vr_unit.vars_size + 7u) & ~(size_t)7u);
+}
+
+static size_t doubles_offset(void)
+{
+    return checksum_offset() + sizeof(uint64_t);
+}
+
 static size_t state_bytes(uint32_t n_doubles)
 {
-    return offsetof(vr_state, unit) + (n_doubles ? n_doubles : 1) * sizeof(double);
+    return doubles_offset() + (n_doubles ? n_doubles : 1) * sizeof(double);
+}
+
+static void *state_vars(const vr_state *s)
+{
+    return (unsigned char *)s + sizeof(vr_state);
+}
+
+static double *state_doubles(const vr_state *s)
+{
+    return (double *)((unsigned char *)s + doubles_offset());
 }
 
 static uint64_t state_checksum(const vr_state *s)
 {
-    uint64_t h = fnv64((const unsigned char *)s, offsetof(vr_state, checksum),
+    uint64_t h = fnv64((const unsigned char *)s, checksum_offset(),
                        UINT64_C(14695981039346656037));
-    return fnv64((const unsigned char *)s->unit, s->n_doubles * sizeof(double), h);
+    return fnv64((const unsigned char *)state_doubles(s), s->n_doubles * sizeof(double), h);
+}
+
+static uint64_t stored_checksum(const vr_state *s)
+{
+    uint64_t checksum;
+    memcpy(&checksum, (const unsigned char *)s + checksum_offset(), sizeof checksum);
+    return checksum;
 }
 
 static uint32_t configuration(void)
 {
-    return ((uint32_t)VR_N_VARS << 16) ^ (uint32_t)VR_CONFIG_N;
+    return ((uint32_t)vr_unit.n_vars << 16) ^ vr_unit.configuration_n;
 }
 
 int vr_core_get_state(vr_instance *inst, vr_state **state)
 {
     long n;
     vr_state *s;
+    uint64_t checksum;
     if (vr_core_allowed(inst, VR_CALL_GET_STATE) != VR_OK) return VR_ERROR;
     if (state == NULL) return VR_ERROR;
-    n = inst->unit_ready ? VR_UNIT_STATE_SIZE(inst->unit) : 0;
+    n = inst->unit_ready ? vr_unit.state_size(inst->unit) : 0;
     if (n < 0 || n > 100000000L) return VR_ERROR;
     s = *state;
     if (s != NULL && s->n_doubles != (uint32_t)n) {     /* reuse only a state of the same size */
@@ -568,19 +608,20 @@ int vr_core_get_state(vr_instance *inst, vr_state **state)
     }
     memcpy(s->magic, VR_STATE_MAGIC, 4);
     s->format = VR_STATE_FORMAT;
-    s->unit_id = VR_UNIT_ID;
+    s->unit_id = vr_unit.unit_id;
     s->token_hash = fnv32(vr_token);
     s->configuration = configuration();
-    s->vars_size = (uint32_t)sizeof(vr_unit_vars);
+    s->vars_size = (uint32_t)vr_unit.vars_size;
     s->n_doubles = (uint32_t)n;
     s->fsm = inst->state;
     s->flags = (inst->initialized ? 1u : 0u) | (inst->unit_ready ? 2u : 0u);
     s->reserved = 0;
     s->start_time = inst->start_time;
     s->time = inst->time;
-    memcpy(&s->vars, &inst->vars, sizeof inst->vars);
-    if (n) VR_UNIT_STATE_SAVE(inst->unit, s->unit);
-    s->checksum = state_checksum(s);
+    memcpy(state_vars(s), inst->vars, vr_unit.vars_size);
+    if (n) vr_unit.state_save(inst->unit, state_doubles(s));
+    checksum = state_checksum(s);
+    memcpy((unsigned char *)s + checksum_offset(), &checksum, sizeof checksum);
     *state = s;
     return VR_OK;
 }
@@ -590,16 +631,16 @@ static int state_valid(vr_instance *inst, int call, const vr_state *s, size_t si
 {
     const char *why = NULL;
     if (s == NULL) why = "no state (NULL)";
-    else if (size < offsetof(vr_state, unit)) why = "too short to be one";
+    else if (size < sizeof(vr_state)) why = "too short to be one";
     else if (memcmp(s->magic, VR_STATE_MAGIC, 4) != 0) why = "not a vrcosim state (no magic VRCS)";
     else if (s->format != VR_STATE_FORMAT) why = "of another format version";
-    else if (s->unit_id != VR_UNIT_ID) why = "of another unit";
+    else if (s->unit_id != vr_unit.unit_id) why = "of another unit";
     else if (s->token_hash != fnv32(vr_token)) why = "of another build of this FMU";
-    else if (s->configuration != configuration() || s->vars_size != sizeof(vr_unit_vars))
+    else if (s->configuration != configuration() || s->vars_size != vr_unit.vars_size)
         why = "of another configuration (number of wheels or loads)";
     else if (s->n_doubles > 100000000u || size != state_bytes(s->n_doubles))
         why = "of the wrong size";
-    else if (s->checksum != state_checksum(s)) why = "damaged (checksum)";
+    else if (stored_checksum(s) != state_checksum(s)) why = "damaged (checksum)";
     else if (!(s->fsm == VR_ST_INSTANTIATED || s->fsm == VR_ST_INIT || s->fsm == VR_ST_STEP
                || s->fsm == VR_ST_STEP_FAILED || s->fsm == VR_ST_TERMINATED
                || s->fsm == VR_ST_ERROR))
@@ -610,11 +651,11 @@ static int state_valid(vr_instance *inst, int call, const vr_state *s, size_t si
     return VR_ERROR;
 }
 
-static int parameters_equal(const vr_unit_vars *a, const vr_unit_vars *b)
+static int parameters_equal(const void *a, const void *b)
 {
     size_t i;
-    for (i = 0; i < VR_N_VARS; ++i) {
-        const vr_var *var = &VR_VAR_TABLE[i];
+    for (i = 0; i < vr_unit.n_vars; ++i) {
+        const vr_var *var = &vr_unit.table[i];
         const char *pa = (const char *)a + var->offset, *pb = (const char *)b + var->offset;
         size_t size = var->kind == VR_REAL ? sizeof(double)
                       : var->kind == VR_STRING ? VR_STRING_SIZE : sizeof(int);
@@ -626,18 +667,20 @@ static int parameters_equal(const vr_unit_vars *a, const vr_unit_vars *b)
 
 static int apply_state(vr_instance *inst, const vr_state *s)
 {
+    const void *vars = state_vars(s);
     if (s->flags & 2u) {
-        if (!(inst->unit_ready && parameters_equal(&inst->vars, &s->vars))) {
+        if (!(inst->unit_ready && parameters_equal(inst->vars, vars))) {
             inst->unit_ready = 0;
-            if (VR_UNIT_SETUP(inst->unit, &s->vars, s->start_time, &inst->log) != VR_OK)
+            if (vr_unit.setup(inst->unit, vars, s->start_time, &inst->log) != VR_OK)
                 return VR_ERROR;
         }
-        if (VR_UNIT_STATE_LOAD(inst->unit, s->unit, (long)s->n_doubles) != VR_OK) return VR_ERROR;
+        if (vr_unit.state_load(inst->unit, state_doubles(s), (long)s->n_doubles) != VR_OK)
+            return VR_ERROR;
         inst->unit_ready = 1;
     } else {
         inst->unit_ready = 0;
     }
-    memcpy(&inst->vars, &s->vars, sizeof inst->vars);
+    memcpy(inst->vars, vars, vr_unit.vars_size);
     inst->state = s->fsm;
     inst->initialized = (s->flags & 1u) ? 1 : 0;
     inst->start_time = s->start_time;
@@ -714,7 +757,7 @@ int vr_core_deserialize(vr_instance *inst, const unsigned char *data, size_t siz
     vr_state *s;
     if (vr_core_allowed(inst, VR_CALL_DESERIALIZE) != VR_OK) return VR_ERROR;
     if (state == NULL) return VR_ERROR;
-    if (data == NULL || size < offsetof(vr_state, unit) || size > state_bytes(100000000u)) {
+    if (data == NULL || size < sizeof(vr_state) || size > state_bytes(100000000u)) {
         vr_core_log(inst, VR_ERROR, "%s: %lu bytes are not a state of this FMU",
                     vr_core_call_name(inst, VR_CALL_DESERIALIZE), (unsigned long)size);
         return VR_ERROR;

@@ -1,20 +1,45 @@
 /* The version-independent part of the FMI layers (fmi2.c, fmi3.c): one instance of a unit,
  * its variables, the state machine, logging, doStep and the FMU state.
  *
- * Compiled with the FMU's generated fmu_config.h (fmus/native/build.py), which names the
- * unit: VR_OWNER ("vehicle"), VR_UNIT_ID, the unit's vars struct, API and table:
- *   typedef <unit>_vars vr_unit_vars;  typedef <unit> vr_unit_t;
- *   VR_UNIT_NEW VR_UNIT_FREE VR_UNIT_SETUP VR_UNIT_STEP VR_UNIT_OUTPUTS VR_UNIT_STATE_SIZE
- *   VR_UNIT_STATE_SAVE VR_UNIT_STATE_LOAD VR_VARS_DEFAULTS VR_VAR_TABLE VR_N_VARS
- *   VR_VR_CODE_ORIGIN VR_VR_TIME VR_CONFIG_N VR_CODE_ORIGIN
+ * Neither this file nor fmi_core.c, fmi2.c and fmi3.c names a unit or a size: the unit is
+ * the descriptor vr_unit of the FMU's generated fmu_unit.c (fmus/native/build.py), which
+ * wraps the unit's API (vehicle_unit.h, pavement_unit.h) and its generated variable table
+ * (<Unit>_vars.h). So these files compile once for every unit and configuration, and a
+ * build of another wheel or load count takes their objects from the cache.
  */
 #ifndef VRCOSIM_FMI_CORE_H
 #define VRCOSIM_FMI_CORE_H
 
 #include <stddef.h>
+#include <stdint.h>
 #include "unit.h"
 #include "fmi_state.h"
-#include "fmu_config.h"
+
+/* the unit behind the FMI layer (fmu_unit.c, generated for one unit and configuration) */
+typedef struct {
+    const char *owner;            /* "vehicle" or "pavement": messages without an instance */
+    uint32_t unit_id;             /* 1 vehicle, 2 pavement (the FMU state's) */
+    const char *code_origin;      /* the value of the String variable code_origin */
+    size_t vars_size;             /* sizeof the unit's <unit>_vars */
+    size_t dt_offset;             /* offsetof(<unit>_vars, dt) */
+    const vr_var *table;          /* the value-reference table, n_vars entries */
+    size_t n_vars;
+    unsigned vr_code_origin;      /* value reference of code_origin */
+    unsigned vr_time;             /* value reference of time (FMI 3.0's independent) */
+    uint32_t configuration_n;     /* the wheel or load count */
+    void (*defaults)(void *vars);
+    void *(*create)(void);
+    void (*destroy)(void *unit);
+    int (*setup)(void *unit, const void *vars, double t0, const vr_logger *log);
+    int (*step)(void *unit, const void *vars, double t, double h, long max_internal_steps,
+                const vr_logger *log);
+    int (*outputs)(void *unit, void *vars, const vr_logger *log);
+    long (*state_size)(const void *unit);
+    void (*state_save)(const void *unit, double *out);
+    int (*state_load)(void *unit, const double *in, long n);
+} vr_unit_api;
+
+extern const vr_unit_api vr_unit;
 
 /* the build's instantiation token (the modelDescription's guid / instantiationToken): the
  * generated fmu_token.c, the one file that differs between two builds of one configuration,
@@ -41,8 +66,8 @@ typedef struct {
     unsigned categories;         /* enabled categories (VR_CAT_* bits) */
     vr_emit_fn emit;
     void *layer;                 /* handed back to emit */
-    vr_unit_vars vars;           /* parameters, inputs, outputs */
-    vr_unit_t *unit;
+    void *vars;                  /* the unit's <unit>_vars: parameters, inputs, outputs */
+    void *unit;
     int unit_ready;              /* set up with the current parameters */
     int initialized;             /* exitInitializationMode succeeded */
     int outputs_valid;           /* vars' outputs are those of the state and inputs */
