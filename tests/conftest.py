@@ -39,11 +39,11 @@ def _files_in(top: Path, skip_tools: bool) -> dict[str, tuple[int, int]]:
     return found
 
 
-#: test files of few but long tests (their tests' time summed on this project's 2-core
-#: machine, 2026-12-21, longest first): report 18 s, sweep faults 14 s, sweep 16 s, README
-#: 11 s, the pavement unit's sanitizers 8 s, cache key 7 s, the vehicle's sanitizers 5 s,
-#: heavy imports 4 s, signals 8 s. xdist's loadfile order (most tests first) started them
-#: last, where the longest kept one worker busy for up to 18 s after the other had ended.
+#: test files of few but long tests, in the order they start (their tests' time summed on
+#: this project's 2-core machine, 2026-12-21): report 18 s, sweep faults 14 s, sweep 16 s,
+#: README 11 s, the pavement unit's sanitizers 8 s, cache key 7 s, the vehicle's sanitizers
+#: 5 s, heavy imports 4 s, signals 8 s. xdist's loadfile order (most tests first) started
+#: them last, where the longest kept one worker busy for up to 18 s after the other ended.
 LONG_FILES = ("test_report.py", "faults/test_sweep_faults.py", "test_sweep.py",
               "test_readme.py", "test_native_pavement_sanitizers.py", "test_fmu_cache_key.py",
               "test_vehicle_kernel_sanitizers.py", "test_heavy_imports.py",
