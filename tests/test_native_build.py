@@ -3,7 +3,6 @@ its sources, its modelDescription against the python units', the checks of third
 tools (fmpy validate, vrcosim check-fmu), the build command and the cache."""
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -175,7 +174,6 @@ def test_the_build_command_names_a_unit_it_cannot_build(tmp_path, monkeypatch, c
 
     copy = tmp_path / "native"
     shutil.copytree(native_build.HERE, copy, ignore=shutil.ignore_patterns("pavement_unit.*"))
-    monkeypatch.setenv("VRCOSIM_MINGW_CC", "off")    # linux64: the message is what is checked
     monkeypatch.setattr(native_build, "HERE", copy)
     monkeypatch.setattr(native_build, "INCLUDE", copy / "include")
     status = native_build.main_build_native(str(tmp_path / "out"), 2)
@@ -190,11 +188,11 @@ def test_the_cli_builds_native_fmus_and_the_cache_keys_the_backend(tmp_path):
     compiler_or_skip()
     from vrcosim import fmu_cache
 
-    # linux64 only: the win64 binaries of this command are tests/test_native_win64.py's
+    # linux64 only (tests/conftest.py): the win64 binaries of this command are
+    # tests/test_native_win64.py's
     run = subprocess.run([*VRCOSIM, "build-fmus", "--backend", "native",
                           "--fmi", "3", "--axles", "3", "--out", str(tmp_path / "cli")],
-                         capture_output=True, text=True, timeout=600,
-                         env={**os.environ, "VRCOSIM_MINGW_CC": "off"})
+                         capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     from fmpy import read_model_description
 

@@ -73,8 +73,7 @@ def _build_fmus(tmp_path_factory, fmi: int) -> dict:
     from vrcosim.fmus.native.build import build_native_fmus
 
     out = tmp_path_factory.mktemp(f"portable_fmus{fmi}")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(win64.ENV, "off")               # the win64 DLLs are not what is tested here
+    with pytest.MonkeyPatch.context() as mp:     # Linux-only in the session (conftest.py)
         mp.setattr(win64, "_WARNED", True)
         paths = build_native_fmus(out, fmi=fmi)
     dirs = {}
