@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 from vrcosim.fmi.description import model_description
-from vrcosim.fmi.instance import CallFailed, FMI3Instance, host_imports_first
+from vrcosim.fmi.instance import CallFailed, FMI3Instance, _inside, host_imports_first
 
 
 def _package(folder: Path, name: str, text: str) -> None:
@@ -133,3 +133,20 @@ def test_a_live_extraction_stays_whatever_its_pid_says_and_a_killed_ones_goes(fm
         holder.wait()
     assert archive.remove_stale_extractions(tmp_path) == 1
     assert not folder.exists()
+
+
+def test_inside_answers_as_realpath_does(tmp_path):
+    """host_imports_first's memoized test of "resolves into the FMU's folder" gives
+    os.path.realpath's answer for plain paths, links into and out of the folder, trailing
+    slashes and dot segments."""
+    base = os.path.realpath(tmp_path)
+    root = os.path.join(base, "fmu")
+    os.makedirs(os.path.join(root, "resources", "pkg"))
+    os.symlink(root, os.path.join(base, "link_in"))
+    os.symlink(base, os.path.join(root, "link_out"))
+    paths = [f"{root}/resources/pkg", f"{root}/resources/pkg/", root, f"{root}/",
+             f"{base}/link_in/resources", f"{root}/resources/pkg/..", f"{root}/link_out",
+             f"{root}/link_out/fmu/x.py", f"{root}/.", f"{base}/other.py", "relative.py"]
+    folders: dict = {}
+    for path in paths:
+        assert _inside(path, root, folders) == os.path.realpath(path).startswith(root + os.sep), path

@@ -125,13 +125,13 @@ def load_binary(kind, path, md, folder: str, name: str):
             os.chdir(cwd)
 
 
-def _inside(path: str, root: str, folders: dict[str, str] | None = None) -> bool:
+def _inside(path: str, root: str, folders: dict[str, str]) -> bool:
     """Whether ``path`` resolves into the (resolved) folder ``root``. ``folders`` memoizes
-    the resolved folders of one call's many paths (a module's file that is not a link
-    resolves to its resolved folder plus its name)."""
-    if folders is None or os.path.islink(path):
-        return os.path.realpath(path).startswith(root + os.sep)
+    the resolved folders of one block's many paths (a path that is not a link resolves to
+    its resolved folder plus its name)."""
     folder, name = os.path.split(path)
+    if name in ("", ".", "..") or os.path.islink(path):
+        return os.path.realpath(path).startswith(root + os.sep)
     if folder not in folders:
         folders[folder] = os.path.realpath(folder)
     return os.path.join(folders[folder], name).startswith(root + os.sep)
@@ -161,10 +161,10 @@ def host_imports_first(folder: str) -> Iterator[None]:
                   for name in sys.modules.keys() - known]
         inside = {name for name, origin in loaded
                   if origin and isinstance(origin, str) and _inside(origin, root, folders)}
-        host_path = [p for p in sys.path if not (p and _inside(p, root))] if inside else []
+        host_path = [p for p in sys.path if not (p and _inside(p, root, folders))] if inside else []
         for top in {name for name in inside if "." not in name}:
             spec = importlib.machinery.PathFinder.find_spec(top, host_path)
-            if spec is None or not spec.origin or _inside(spec.origin, root):
+            if spec is None or not spec.origin or _inside(spec.origin, root, folders):
                 continue                    # the FMU's own module: it stays
             for name in [n for n in inside if n == top or n.startswith(top + ".")]:
                 sys.modules.pop(name, None)
