@@ -108,18 +108,8 @@ def linux_host(tmp_path_factory) -> Path:
 
 
 def run_windows(wine, host: Path, args, timeout=600) -> subprocess.CompletedProcess:
-    """The Windows ``host`` run under wine; its output read from files (wine's server and
-    services inherit a pipe and hold it open for seconds after the host ended)."""
-    import tempfile
-
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        done = subprocess.run([wine.exe, str(host), *args], env=wine.env, stdout=out,
-                              stderr=err, timeout=timeout)
-        out.seek(0)
-        err.seek(0)
-        return subprocess.CompletedProcess(done.args, done.returncode,
-                                           out.read().decode(errors="replace"),
-                                           err.read().decode(errors="replace"))
+    """The Windows ``host`` run under wine (its output through files: win64.run_to_files)."""
+    return win64.run_to_files([wine.exe, str(host), *args], wine.env, timeout)
 
 
 def run_linux(host: Path, args, timeout=600) -> subprocess.CompletedProcess:

@@ -21,8 +21,8 @@ the Linux build's flags (:func:`windows_flags`); :func:`platforms` and
 with ``VRCOSIM_MINGW_CC=off``) :func:`compile_dll` returns None and the build says once
 (:data:`NO_CROSS_COMPILER`) that the FMUs are Linux-only.
 
-:func:`find_wine` and :func:`wine_prefix` are what the tests use to run a Windows host
-under wine (``tests/test_native_win64.py``).
+:func:`find_wine`, :func:`wine_prefix` and :func:`run_to_files` are what the tests use to
+run a Windows host under wine (``tests/test_native_win64.py``).
 """
 from __future__ import annotations
 
@@ -48,7 +48,8 @@ __all__ = ["TRIPLET", "ENV", "FLAGS", "LINK_FLAGS", "EXPORT_PREFIXES", "SYSTEM_D
            "cross_compiler_identity", "objdump", "dll_imports", "dll_exports",
            "import_problems", "compile_dll", "binaries_folder", "windows_flags",
            "write_windows_binary",
-           "platforms", "platforms_text", "find_wine", "wine_prefix", "wine_env"]
+           "platforms", "platforms_text", "find_wine", "wine_prefix", "wine_env",
+           "run_to_files"]
 
 TRIPLET = "x86_64-w64-mingw32"
 #: environment variable naming the cross-compiler command (may hold arguments)
@@ -378,16 +379,28 @@ def wine_env(prefix: str | os.PathLike, base: dict | None = None) -> dict[str, s
     return env
 
 
+def run_to_files(args, env: dict, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run a wine program ``args`` (``[wine, program, ...]``) with its output in temporary
+    files, not pipes: the server and the services it starts inherit the program's output
+    and keep a pipe open for seconds after the program ended. Return its status and its
+    output as text."""
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        done = subprocess.run(args, env=env, stdout=out, stderr=err, timeout=timeout)
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(done.args, done.returncode,
+                                           out.read().decode(errors="replace"),
+                                           err.read().decode(errors="replace"))
+
+
 def wine_prefix(prefix: str | os.PathLike, timeout: float = 600) -> tuple[str, float]:
     """Initialise the wine prefix ``prefix`` (``wineboot --init``); return ``(wine, seconds
     it took)``.
 
     Nothing waits for the processes wineboot leaves running (the server writes the registry
     files, ``system.reg``, when it exits: ``wineserver --wait`` took 5 s more); the next
-    programs use them. Read a wine program's output from a file, not a pipe: the server
-    and the services a program starts inherit its output and keep a pipe open for seconds
-    after the program ended. Stop them with ``wineserver -k`` in the prefix's environment
-    (:func:`wine_env`).
+    programs use them (run them with :func:`run_to_files`). Stop them with ``wineserver -k``
+    in the prefix's environment (:func:`wine_env`).
 
     Raises RuntimeError when wine is missing or the initialisation fails.
     """
@@ -396,14 +409,9 @@ def wine_prefix(prefix: str | os.PathLike, timeout: float = 600) -> tuple[str, f
         raise RuntimeError("no wine64 or wine on PATH (Debian: apt-get install wine64)")
     env = wine_env(prefix)
     start = time.perf_counter()
-    # the output goes to a file, not a pipe: the processes wineboot leaves running (the
-    # server, services.exe) inherit it, and reading a pipe to its end waits for them too
-    with tempfile.TemporaryFile() as output:
-        run = subprocess.run([wine, "wineboot", "--init"], env=env, stdout=output,
-                             stderr=subprocess.STDOUT, timeout=timeout)
-        seconds = time.perf_counter() - start
-        output.seek(0)
-        said = output.read().decode(errors="replace").strip()[-1000:]
+    run = run_to_files([wine, "wineboot", "--init"], env, timeout)
+    seconds = time.perf_counter() - start
     if run.returncode != 0 or not (Path(prefix) / "drive_c" / "windows" / "system32").is_dir():
-        raise RuntimeError(f"wineboot --init in {prefix} failed (status {run.returncode}): {said}")
+        raise RuntimeError(f"wineboot --init in {prefix} failed (status {run.returncode}): "
+                           f"{(run.stderr or run.stdout).strip()[-1000:]}")
     return wine, seconds
